@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel, njit
 from ._arrays import as_float_array, wrap_like
 from .errors import InputError
 
@@ -56,13 +56,13 @@ CP_SOI = 11          # start of injection [deg], 0 = firing TDC, in -360..360
 N_COMBUSTION_PARAMS = 12
 
 
-@njit(cache=True)
+@kernel
 def ignition_delay_kernel(p, T, a, n, t_a):
     """Watson ignition delay [s] at p [Pa], T [K]; a [ms bar^n], n [-], t_a [K]."""
     return 1.0e-3 * a * (p * 1.0e-5) ** (-n) * math.exp(t_a / T)
 
 
-@njit(cache=True)
+@kernel
 def watson_shape_kernel(tau_id, speed_rpm, phi, cp, out):
     """Shape constants from the delay [s]: out = (beta, K1, K2, K3, K4)."""
     tau_ms = tau_id * 1.0e3
@@ -84,7 +84,7 @@ def watson_shape_kernel(tau_id, speed_rpm, phi, cp, out):
     out[4] = k4
 
 
-@njit(cache=True)
+@kernel
 def burned_fraction_kernel(tau, beta, k1, k2, k3, k4):
     """x_b(tau) = beta f1 + (1-beta) f2 [-], tau = normalised time since ignition."""
     if tau <= 0.0:
@@ -95,7 +95,7 @@ def burned_fraction_kernel(tau, beta, k1, k2, k3, k4):
     return beta * f1 + (1.0 - beta) * f2
 
 
-@njit(cache=True)
+@kernel
 def burn_rate_kernel(tau, beta, k1, k2, k3, k4):
     """dx_b/dtau [-] of Watson's premixed + diffusion functions (analytic derivative)."""
     if tau <= 0.0:

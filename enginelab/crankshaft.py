@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel, njit
 from .errors import InputError
 from .kinematics import velocity_factor_kernel
 
@@ -25,7 +25,7 @@ LOAD_PROPELLER = 1     # params: [tau_ref, omega_ref]: tau = tau_ref (omega/omeg
 LOAD_SCHEDULE = 2      # params: [n, t_0..t_{n-1}, tau_0..tau_{n-1}] piecewise linear in time
 
 
-@njit(cache=True)
+@kernel
 def gas_torque_kernel(p, p_crankcase, theta, piston_area, crank_radius, conrod):
     """Indicated (gas) torque of one cylinder, tau = (p - p_cc) A_p r R1(theta). [N m]
 
@@ -35,7 +35,7 @@ def gas_torque_kernel(p, p_crankcase, theta, piston_area, crank_radius, conrod):
     return (p - p_crankcase) * piston_area * crank_radius * velocity_factor_kernel(theta, crank_radius, conrod)
 
 
-@njit(cache=True)
+@kernel
 def load_torque_kernel(t, omega, kind, params):
     """Load torque at time t [s] and shaft speed omega [rad/s]. [N m]"""
     if kind == LOAD_CONSTANT:
@@ -58,7 +58,7 @@ def load_torque_kernel(t, omega, kind, params):
     return params[2 * n]
 
 
-@njit(cache=True)
+@kernel
 def shaft_acceleration_kernel(brake_torque_sum, load_torque, inertia):
     """d omega/dt = (sum of cylinder brake torques - load torque) / I_tot. [rad/s^2]"""
     return (brake_torque_sum - load_torque) / inertia

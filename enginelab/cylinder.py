@@ -53,8 +53,8 @@ import math
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from . import gas as _gas
 from .combustion import (
     CP_DELAY_A, CP_DELAY_N, CP_DELAY_TA, CP_DURATION, CP_SOI, burn_rate_kernel, burned_fraction_kernel,
@@ -190,7 +190,7 @@ _STATUS_TEXT = {
 }
 
 
-@njit(cache=True)
+@kernel
 def plenum_state_kernel(p, T, phi, gas, out):
     """Fill a plenum-state array (``PL_*``) from p [Pa], T [K], Phi [-]."""
     R, cp, cv, h, u, dudT, dudphi, dRdphi = _gas.props_kernel(T, phi, gas)
@@ -204,7 +204,7 @@ def plenum_state_kernel(p, T, phi, gas, out):
     out[PL_XFB] = phi * f_s / (1.0 + phi * f_s)
 
 
-@njit(cache=True)
+@kernel
 def cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, dy, aux):
     """Time derivatives dy/dt of the cylinder state (layouts in the module docstring)."""
     m = y[Y_M]
@@ -323,7 +323,7 @@ def cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas
     aux[AX_A_EX] = a_ex
 
 
-@njit(cache=True)
+@kernel
 def ivc_event_kernel(theta, y, cyl, comb, ev, gas):
     """Inlet-valve closure at absolute angle theta [rad]: Woschni reference state, combustion reset."""
     V = cyl[CY_VC] + cyl[CY_AP] * piston_position_kernel(theta, cyl[CY_CRANK], cyl[CY_CONROD])
@@ -345,7 +345,7 @@ def ivc_event_kernel(theta, y, cyl, comb, ev, gas):
     y[Y_MF] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def ignition_event_kernel(theta_old, h, id_old, id_new, omega, comb, ev, cyl):
     """Ignition when the delay integral crosses 1 in the step theta_old -> theta_old + h (linear in the step)."""
     if ev[EV_IGNITED] > 0.5 or id_new < 1.0:
@@ -356,23 +356,18 @@ def ignition_event_kernel(theta_old, h, id_old, id_new, omega, comb, ev, cyl):
     ev[EV_THETA_IGN] = th
     tau_id = (th - ev[EV_THETA_SOI]) / omega
     ev[EV_TAU_ID] = tau_id
-    shape = np.empty(5)
-    watson_shape_kernel(tau_id, omega * 30.0 / math.pi, ev[EV_PHI_OVERALL], comb, shape)
-    ev[EV_BETA] = shape[0]
-    ev[EV_K1] = shape[1]
-    ev[EV_K2] = shape[2]
-    ev[EV_K3] = shape[3]
-    ev[EV_K4] = shape[4]
+    # (beta, K1, K2, K3, K4) straight into their ev slots (contiguous EV_BETA..EV_K4): no allocation
+    watson_shape_kernel(tau_id, omega * 30.0 / math.pi, ev[EV_PHI_OVERALL], comb, ev[EV_BETA:EV_K4 + 1])
     # the burn between th and the end of this step was not integrated: spread it over the rest
-    xb0 = burned_fraction_kernel((theta_old + h - th) / comb[CP_DURATION], shape[0], shape[1], shape[2],
-                                 shape[3], shape[4])
+    xb0 = burned_fraction_kernel((theta_old + h - th) / comb[CP_DURATION], ev[EV_BETA], ev[EV_K1], ev[EV_K2],
+                                 ev[EV_K3], ev[EV_K4])
     ev[EV_XB_SCALE] = 1.0 / (1.0 - xb0) if xb0 < 0.5 else 2.0
     # beyond tau_end both Watson functions have finished: exp(-K3 tau^K4) < exp(-40), f1 = 1 for tau >= 1
-    t_end = (40.0 / shape[3]) ** (1.0 / shape[4])
+    t_end = (40.0 / ev[EV_K3]) ** (1.0 / ev[EV_K4])
     ev[EV_TAU_END] = t_end if t_end > 1.0 else 1.0
 
 
-@njit(cache=True)
+@kernel
 def step_events_kernel(theta_old, h, id_old, y, omega, cyl, comb, ev, gas):
     """Events after a step theta_old -> theta_old + h [rad] (for a loop that does not stop at IVC).
 
@@ -393,7 +388,7 @@ def step_events_kernel(theta_old, h, id_old, y, omega, cyl, comb, ev, gas):
     return 0
 
 
-@njit(cache=True)
+@kernel
 def rk4_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, k3, k4, ytmp, aux,
                     aux_scratch):
     """One classical RK4 step of size h [rad] in crank angle; y is updated in place.
@@ -417,7 +412,7 @@ def rk4_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas,
         y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) * inv
 
 
-@njit(cache=True)
+@kernel
 def rk2_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, ytmp, aux, aux_scratch):
     """One Heun (explicit trapezoid) step of size h [rad]; y is updated in place (2 evaluations)."""
     n = y.shape[0]
@@ -430,7 +425,7 @@ def rk2_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas,
         y[i] += 0.5 * h * (k1[i] + k2[i]) * inv
 
 
-@njit(cache=True)
+@kernel
 def _check_state(y, aux):
     T = y[Y_T]
     if not math.isfinite(T):

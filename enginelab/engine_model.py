@@ -36,8 +36,8 @@ import time
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from . import cylinder as _cyl
 from . import friction as _fr
 from . import gas as _gas
@@ -139,7 +139,7 @@ ST_TC = 3
 ST_SPEED = 4
 
 
-@njit(cache=True)
+@kernel
 def _plenum_from_props(p, T, phi, R, cp, cv, h, f_s, out):
     """Fill a plenum-state array (cylinder.PL_*) from already evaluated properties."""
     out[_cyl.PL_P] = p
@@ -151,7 +151,7 @@ def _plenum_from_props(p, T, phi, R, cp, cv, h, f_s, out):
     out[_cyl.PL_XFB] = phi * f_s / (1.0 + phi * f_s)
 
 
-@njit(cache=True)
+@kernel
 def _receiver_rhs(m, phi, u, cv, dudphi, sum_m, sum_h, sum_fb, f_s, out):
     """(dm, dT, dPhi)/dt of an adiabatic constant-volume receiver (thesis 4.3 with dV = 0)."""
     f1 = 1.0 + phi * f_s
@@ -161,7 +161,7 @@ def _receiver_rhs(m, phi, u, cv, dudphi, sum_m, sum_h, sum_fb, f_s, out):
     out[2] = dphi
 
 
-@njit(cache=True)
+@kernel
 def system_rhs_kernel(theta1, Y, offsets, cyls, cdt, comb, evs, gas, fparams, ftable, cmap, tmap, cpar, sp,
                       load_kind, load_p, mdot_c_lag, dY, aux, crec, diag, wk):
     """Time derivatives of the whole-engine state Y at crank angle theta1 of cylinder 1 [rad].
@@ -299,7 +299,7 @@ def system_rhs_kernel(theta1, Y, offsets, cyls, cdt, comb, evs, gas, fparams, ft
     diag[D_PER] = p_er
 
 
-@njit(cache=True)
+@kernel
 def _record(s, theta1, Y, sp, aux, crec, diag, rec_head, rec_cyl):
     rec_head[s, R_THETA] = theta1
     rec_head[s, R_TIME] = Y[H_T]

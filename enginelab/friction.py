@@ -41,8 +41,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from . import units
 from ._arrays import as_float_array
 from .correlations import (  # noqa: F401  (SPEC section 10: el.friction.chen_flynn_1965 ...)
@@ -97,7 +97,7 @@ COLUMNS = (*COMPONENTS, "total")
 
 
 # =============================================================================== kernels
-@njit(cache=True)
+@kernel
 def speed_coefficients_kernel(omega, params, table, out):
     """C_i = C_opt,i (omega/omega_ref)^e_i into ``out[0:6]``; ``table[i] = (C_opt,i, e_i)``."""
     ratio = omega / params[P_OMEGA_REF]
@@ -105,7 +105,7 @@ def speed_coefficients_kernel(omega, params, table, out):
         out[i] = table[i, 0] * ratio ** table[i, 1]
 
 
-@njit(cache=True)
+@kernel
 def components_kernel(theta, p_gauge, omega, params, coeffs, out):
     """Six Rezeka–Henein torques of one cylinder at one crank angle.
 

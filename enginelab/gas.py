@@ -80,8 +80,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from ._arrays import as_float_array, wrap_like
 from ._paths import DATA_DIR
 from .errors import EngineDataError, InputError
@@ -125,7 +125,7 @@ _SPECIES = ("N2", "O2", "Ar", "CO2", "H2O")
 
 
 # --------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@kernel
 def _poly_cp_h(T, c, k):
     """cp [J/(kg K)] and h [J/kg] of one NASA block c[k:k+7] (scaled by R) at T."""
     cp = c[k] + T * (c[k + 1] + T * (c[k + 2] + T * (c[k + 3] + T * c[k + 4])))
@@ -134,7 +134,7 @@ def _poly_cp_h(T, c, k):
     return cp, h
 
 
-@njit(cache=True)
+@kernel
 def _species_cp_h(T, c, base):
     """cp, h of the pseudo-species whose two blocks start at c[base]; constant-cp outside."""
     if T < c[I_TLOW]:
@@ -148,7 +148,7 @@ def _species_cp_h(T, c, base):
     return _poly_cp_h(T, c, base + 7)
 
 
-@njit(cache=True)
+@kernel
 def products_fraction_kernel(phi, f_s):
     """Mass fraction of stoichiometric products y = Phi (1 + f_s) / (1 + Phi f_s) [-].
 
@@ -158,19 +158,19 @@ def products_fraction_kernel(phi, f_s):
     return phi * (1.0 + f_s) / (1.0 + phi * f_s)
 
 
-@njit(cache=True)
+@kernel
 def phi_from_products_fraction_kernel(y, f_s):
     """Inverse of :func:`products_fraction_kernel`: Phi = y / (1 + f_s - y f_s) [-]."""
     return y / (1.0 + f_s - y * f_s)
 
 
-@njit(cache=True)
+@kernel
 def burned_fuel_fraction_kernel(phi, f_s):
     """Mass fraction of burned fuel in the gas, m_fb/m = Phi f_s / (1 + Phi f_s) [-] (thesis 4.3)."""
     return phi * f_s / (1.0 + phi * f_s)
 
 
-@njit(cache=True)
+@kernel
 def phi_rate_kernel(phi, m, dmfb_dt, dm_dt, f_s):
     """Rate of change of the equivalence ratio of a receiver [1/s] (thesis section 4.3).
 
@@ -182,7 +182,7 @@ def phi_rate_kernel(phi, m, dmfb_dt, dm_dt, f_s):
     return (F1 / m) * ((F1 / f_s) * dmfb_dt - phi * dm_dt)
 
 
-@njit(cache=True)
+@kernel
 def props_kernel(T, phi, coeffs):
     """Mixture properties at (T [K], Phi [-]).
 
@@ -208,7 +208,7 @@ def props_kernel(T, phi, coeffs):
     return R, cp, cv, h, u, cv, du_pa * dydphi, (r_p - r_a) * dydphi
 
 
-@njit(cache=True)
+@kernel
 def enthalpy_kernel(T, phi, coeffs):
     """Mixture enthalpy h(T, Phi) [J/kg] (absolute, NASA TM-4513)."""
     y = products_fraction_kernel(phi, coeffs[I_FS])
@@ -217,7 +217,7 @@ def enthalpy_kernel(T, phi, coeffs):
     return h_a + y * (h_p - h_a)
 
 
-@njit(cache=True)
+@kernel
 def temperature_from_u_kernel(u, phi, coeffs, T_guess):
     """Temperature [K] at which the mixture has internal energy ``u`` [J/kg] (Newton).
 
@@ -241,7 +241,7 @@ def temperature_from_u_kernel(u, phi, coeffs, T_guess):
     return math.nan
 
 
-@njit(cache=True)
+@kernel
 def temperature_from_h_kernel(h, phi, coeffs, T_guess):
     """Temperature [K] at which the mixture has enthalpy ``h`` [J/kg] (Newton, as above)."""
     T = T_guess
@@ -259,7 +259,7 @@ def temperature_from_h_kernel(h, phi, coeffs, T_guess):
     return math.nan
 
 
-@njit(cache=True)
+@kernel
 def fuel_enthalpy_kernel(T, coeffs):
     """Enthalpy of the liquid fuel at T [K]: h_ref + cp_l (T - 298.15 K) [J/kg].
 
@@ -268,7 +268,7 @@ def fuel_enthalpy_kernel(T, coeffs):
     return coeffs[I_HFUEL_REF] + coeffs[I_CP_FUEL] * (T - T_REF)
 
 
-@njit(cache=True)
+@kernel
 def _props_loop(T, phi, coeffs, out):
     for i in range(T.size):
         r = props_kernel(T[i], phi[i], coeffs)
@@ -276,7 +276,7 @@ def _props_loop(T, phi, coeffs, out):
             out[j, i] = r[j]
 
 
-@njit(cache=True)
+@kernel
 def _t_from_u_loop(u, phi, coeffs, out, use_h):
     for i in range(u.size):
         if use_h:

@@ -14,7 +14,8 @@ relative speed error (and per second, for ``ki``).
 """
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel, njit
+
 
 # packed parameter indices
 G_KP = 0            # [-] fraction of rated fuel per unit relative speed error
@@ -28,7 +29,7 @@ G_FILTER = 7        # [s] time constant of the speed-signal filter
 N_GOVERNOR_PARAMS = 8
 
 
-@njit(cache=True)
+@kernel
 def governor_kernel(omega, omega_set, p_boost, integral, dt, gp, out):
     """One governor update.
 

@@ -30,8 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel, njit
 from ._arrays import as_float_array, wrap_like
 from .errors import InputError
 
@@ -42,7 +42,7 @@ WOSCHNI_C2_COMBUSTION = 3.24e-3      # [m/(s K)]
 WOSCHNI_LEADING = 3.26               # [W/(m^2 K)] with B [m], p [kPa], T [K], w [m/s]
 
 
-@njit(cache=True)
+@kernel
 def woschni_coefficient_kernel(bore, p, T, w):
     """h = 3.26 B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8 [W/(m^2 K)] (Heywood eq. 12.19); p in [Pa]."""
     # one exp of a sum of logs: the same product as 3.26 B^-0.2 p^0.8 T^-0.55 w^0.8, fewer pow calls
@@ -54,7 +54,7 @@ def woschni_bore_factor(bore):
     return WOSCHNI_LEADING * bore ** -0.2
 
 
-@njit(cache=True)
+@kernel
 def woschni_coefficient_bore_kernel(bore_factor, p, T, w):
     """h = bore_factor p[kPa]^0.8 T^-0.55 w^0.8 [W/(m^2 K)], bore_factor = 3.26 B^-0.2; p in [Pa].
 
@@ -63,14 +63,14 @@ def woschni_coefficient_bore_kernel(bore_factor, p, T, w):
     return bore_factor * math.exp(0.8 * math.log(p * 1.0e-3 * w) - 0.55 * math.log(T))
 
 
-@njit(cache=True)
+@kernel
 def woschni_velocity_kernel(c_m, c1, c2, swept_volume, T_r, p_r, V_r, p, p_mot):
     """w = C1 c_m + C2 V_d T_r/(p_r V_r) (p - p_mot) [m/s] (Heywood eq. 12.20)."""
     w = c1 * c_m + c2 * swept_volume * T_r / (p_r * V_r) * (p - p_mot)
     return w if w > 1.0e-6 else 1.0e-6
 
 
-@njit(cache=True)
+@kernel
 def wall_heat_flow_kernel(h, T, V, bore, T_head, T_piston, T_liner):
     """Heat flow gas -> walls [W] over head, piston crown and exposed liner (areas in module docstring)."""
     a_p = 0.25 * math.pi * bore * bore

@@ -13,12 +13,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, vectorize
+from numba import vectorize
 
+from ._jit import kernel, njit
 from ._arrays import wrap_like
 
 
-@njit(cache=True)
+@kernel
 def piston_position_kernel(theta, crank_radius, conrod):
     """x(theta) = r(1 - cos theta) + L(1 - sqrt(1 - lambda^2 sin^2 theta)) [m]."""
     lam = crank_radius / conrod
@@ -26,7 +27,7 @@ def piston_position_kernel(theta, crank_radius, conrod):
     return crank_radius * (1.0 - math.cos(theta)) + conrod * (1.0 - math.sqrt(1.0 - lam * lam * s * s))
 
 
-@njit(cache=True)
+@kernel
 def velocity_factor_kernel(theta, crank_radius, conrod):
     """R1(theta) = sin theta [1 + lambda cos theta / sqrt(1 - lambda^2 sin^2 theta)] [-]."""
     lam = crank_radius / conrod
@@ -35,7 +36,7 @@ def velocity_factor_kernel(theta, crank_radius, conrod):
     return s * (1.0 + lam * c / math.sqrt(1.0 - lam * lam * s * s))
 
 
-@njit(cache=True)
+@kernel
 def position_velocity_kernel(theta, crank_radius, conrod):
     """(x(theta) [m], R1(theta) [-]) together: one sin, cos and sqrt for both (the time loop needs both)."""
     lam = crank_radius / conrod

@@ -32,8 +32,9 @@ import tomllib
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, vectorize
+from numba import vectorize
 
+from ._jit import kernel, njit
 from . import units
 from ._arrays import as_float_array, wrap_like
 from ._paths import DATA_DIR
@@ -50,21 +51,21 @@ WALTHER_C = 0.7
 K_A, K_B, K_RHO60, K_ALPHA = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@kernel
 def kinematic_viscosity_kernel(temperature, a, b):
     """Walther/ASTM D341 kinematic viscosity nu(T) [m^2/s] for T [K] and fit constants A, B."""
     z = a - b * math.log10(temperature)
     return (10.0 ** (10.0 ** z) - WALTHER_C) * 1.0e-6
 
 
-@njit(cache=True)
+@kernel
 def density_kernel(temperature, rho60, alpha_per_k):
     """API MPMS 11.1 density rho(T) [kg/m^3]; alpha_per_k = alpha60 per K (= 1.8 K1/rho60)."""
     at = alpha_per_k * (temperature - T_BASE_60F)
     return rho60 * math.exp(-at * (1.0 + 0.8 * at))
 
 
-@njit(cache=True)
+@kernel
 def dynamic_viscosity_kernel(temperature, params):
     """Dynamic viscosity mu(T) = rho(T) nu(T) [Pa s] from the packed oil parameters.
 

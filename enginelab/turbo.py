@@ -84,8 +84,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from ._arrays import as_float_array, wrap_like
 from ._paths import MAPS_DIR
 from .errors import EngineDataError, InputError
@@ -113,20 +113,20 @@ _HDR = 4                 # packed-array header length
 
 
 # ================================================================== gas properties
-@njit(cache=True)
+@kernel
 def air_cp_gamma_kernel(T):
     """cp [J/(kg K)] and gamma [-] of air at T [K]: constants 1005, 1.4 (swap for gas.props_kernel)."""
     return CP_AIR, GAMMA_AIR
 
 
-@njit(cache=True)
+@kernel
 def exhaust_cp_gamma_kernel(T):
     """cp [J/(kg K)] and gamma [-] of diesel exhaust at T [K]: constants 1150, 1.33."""
     return CP_EXHAUST, GAMMA_EXHAUST
 
 
 # ================================================================== interpolation
-@njit(cache=True)
+@kernel
 def _locate(a, off, n, x):
     """Cell index i and fraction t of x on the increasing grid a[off:off+n] (clamped to its ends)."""
     if x <= a[off]:
@@ -144,7 +144,7 @@ def _locate(a, off, n, x):
     return lo, (x - a[off + lo]) / (a[off + lo + 1] - a[off + lo])
 
 
-@njit(cache=True)
+@kernel
 def _bilinear(a, offz, ny, i, ti, j, tj):
     k0 = offz + i * ny + j
     k1 = k0 + ny
@@ -153,7 +153,7 @@ def _bilinear(a, offz, ny, i, ti, j, tj):
     return z0 + ti * (z1 - z0)
 
 
-@njit(cache=True)
+@kernel
 def _nozzle_fraction(pr, gamma):
     """psi(pr)/psi* of isentropic flow through a nozzle, pr = p_down/p_up in (0, 1]."""
     if pr >= 1.0:
@@ -168,14 +168,14 @@ def _nozzle_fraction(pr, gamma):
 
 
 # ================================================================== map kernels
-@njit(cache=True)
+@kernel
 def _line_pr(cmap, oP, nB, i, ti, k):
     """Pressure ratio at beta node k of the speed line interpolated at (i, ti)."""
     a = cmap[oP + i * nB + k]
     return a + ti * (cmap[oP + (i + 1) * nB + k] - a)
 
 
-@njit(cache=True)
+@kernel
 def compressor_kernel(N_corr, PR, cmap):
     """Corrected flow [kg/s], isentropic efficiency [-] and surge margin [-] from the map.
 
@@ -230,7 +230,7 @@ def compressor_kernel(N_corr, PR, cmap):
     return m, e, (m - ms) / ms
 
 
-@njit(cache=True)
+@kernel
 def turbine_kernel(PR, N_param, tmap):
     """Swallowing capacity phi = mdot sqrt(T3)/p3 [kg s^-1 K^0.5 Pa^-1] and efficiency [-].
 
@@ -254,7 +254,7 @@ def turbine_kernel(PR, N_param, tmap):
 
 
 # ================================================================== physical kernels
-@njit(cache=True)
+@kernel
 def compressor_state_kernel(N_rpm, p1, T1, p2, cmap, T_ref, p_ref, cp, gamma):
     """Compressor at real inlet state: (mdot [kg/s], T2 [K], power [W], torque [N m], eta, SM).
 
@@ -276,7 +276,7 @@ def compressor_state_kernel(N_rpm, p1, T1, p2, cmap, T_ref, p_ref, cp, gamma):
     return mdot, T2, power, torque, eta, sm
 
 
-@njit(cache=True)
+@kernel
 def turbine_state_kernel(N_rpm, p3, T3, p4, tmap, cp, gamma):
     """Turbine at real inlet state: (mdot [kg/s], T4 [K], power [W], torque [N m], eta).
 
@@ -296,7 +296,7 @@ def turbine_state_kernel(N_rpm, p3, T3, p4, tmap, cp, gamma):
     return mdot, T4, power, torque, eta
 
 
-@njit(cache=True)
+@kernel
 def charge_air_cooler_kernel(mdot, T_in, p_in, cpar):
     """Charge-air cooler: (T_out [K], p_out [Pa], effectiveness [-]).
 
@@ -327,7 +327,7 @@ def charge_air_cooler_kernel(mdot, T_in, p_in, cpar):
     return T_out, p_out, eps
 
 
-@njit(cache=True)
+@kernel
 def tc_shaft_acceleration_kernel(tau_t, tau_c, inertia, eta_mech):
     """d(omega_tc)/dt = (eta_mech tau_t - tau_c) / I_tc [rad/s^2] (thesis section 4.3).
 
@@ -671,19 +671,19 @@ def _check(name, x, *, positive=False, nonneg=False, unit=""):
         raise InputError(f"{name} must be >= 0 {unit}; got {x[x < 0][0]!r} (the TC does not run backwards)")
 
 
-@njit(cache=True)
+@kernel
 def _cmap_loop(N, PR, cmap, o1, o2, o3):
     for k in range(N.size):
         o1[k], o2[k], o3[k] = compressor_kernel(N[k], PR[k], cmap)
 
 
-@njit(cache=True)
+@kernel
 def _tmap_loop(PR, N, tmap, o1, o2):
     for k in range(N.size):
         o1[k], o2[k] = turbine_kernel(PR[k], N[k], tmap)
 
 
-@njit(cache=True)
+@kernel
 def _cstate_loop(N, p1, T1, p2, cmap, T_ref, p_ref, cp, g, o):
     for k in range(N.size):
         r = compressor_state_kernel(N[k], p1[k], T1[k], p2[k], cmap, T_ref, p_ref, cp, g)
@@ -691,7 +691,7 @@ def _cstate_loop(N, p1, T1, p2, cmap, T_ref, p_ref, cp, g, o):
             o[q, k] = r[q]
 
 
-@njit(cache=True)
+@kernel
 def _tstate_loop(N, p3, T3, p4, tmap, cp, g, o):
     for k in range(N.size):
         r = turbine_state_kernel(N[k], p3[k], T3[k], p4[k], tmap, cp, g)
@@ -699,7 +699,7 @@ def _tstate_loop(N, p3, T3, p4, tmap, cp, g, o):
             o[q, k] = r[q]
 
 
-@njit(cache=True)
+@kernel
 def _cooler_loop(m, T, p, cpar, o):
     for k in range(m.size):
         r = charge_air_cooler_kernel(m[k], T[k], p[k], cpar)
@@ -707,7 +707,7 @@ def _cooler_loop(m, T, p, cpar, o):
             o[q, k] = r[q]
 
 
-@njit(cache=True)
+@kernel
 def _shaft_loop(tt, tc, inertia, eta_mech, o):
     for k in range(tt.size):
         o[k] = tc_shaft_acceleration_kernel(tt[k], tc[k], inertia, eta_mech)

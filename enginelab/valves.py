@@ -35,14 +35,14 @@ import math
 
 import numpy as np
 import pandas as pd
-from numba import njit
 
+from ._jit import kernel, njit
 from ._arrays import as_float_array, wrap_like
 from .errors import InputError
 
 
 # ----------------------------------------------------------------------------- kernels
-@njit(cache=True)
+@kernel
 def orifice_flow_kernel(area_eff, p_u, T_u, R_u, gamma_u, p_d):
     """Mass flow [kg/s] from upstream (p_u, T_u) to downstream p_d <= p_u (thesis 4.3).
 
@@ -67,7 +67,7 @@ def orifice_flow_kernel(area_eff, p_u, T_u, R_u, gamma_u, p_d):
     return area_eff * p_u * math.sqrt(psi2 / (R_u * T_u))
 
 
-@njit(cache=True)
+@kernel
 def signed_orifice_flow_kernel(area_eff, p1, T1, R1, gamma1, p2, T2, R2, gamma2):
     """Signed mass flow from side 1 to side 2 [kg/s]: positive when p1 > p2, reverse flow negative."""
     if p1 >= p2:
@@ -75,7 +75,7 @@ def signed_orifice_flow_kernel(area_eff, p1, T1, R1, gamma1, p2, T2, R2, gamma2)
     return -orifice_flow_kernel(area_eff, p2, T2, R2, gamma2, p1)
 
 
-@njit(cache=True)
+@kernel
 def valve_lift_kernel(theta_deg, open_deg, close_deg, max_lift):
     """Valve lift [m] at crank angle theta [deg] of a sin^2 cam profile open_deg -> close_deg (mod 720)."""
     dur = close_deg - open_deg
@@ -88,7 +88,7 @@ def valve_lift_kernel(theta_deg, open_deg, close_deg, max_lift):
     return max_lift * s * s
 
 
-@njit(cache=True)
+@kernel
 def discharge_coefficient_kernel(lift_over_d, table_ld, table_cd):
     """C_d [-] by linear interpolation in a (L/d, C_d) table, held constant beyond its ends."""
     n = table_ld.shape[0]
@@ -103,7 +103,7 @@ def discharge_coefficient_kernel(lift_over_d, table_ld, table_cd):
     return table_cd[n - 1]
 
 
-@njit(cache=True)
+@kernel
 def effective_area_kernel(theta_deg, open_deg, close_deg, max_lift, diameter, stem_diameter, n_valves,
                           table_ld, table_cd):
     """Effective flow area C_d A [m^2] of n identical valves at crank angle theta [deg]."""
@@ -117,7 +117,7 @@ def effective_area_kernel(theta_deg, open_deg, close_deg, max_lift, diameter, st
     return n_valves * cd * area
 
 
-@njit(cache=True)
+@kernel
 def effective_area_table_kernel(theta_deg, open_deg, close_deg, max_lift, diameter, stem_diameter, n_valves,
                                 tables, row):
     """As :func:`effective_area_kernel` with the C_d table as rows of a 2-D array: L/d in

@@ -181,3 +181,43 @@ def test_generic_loop_with_step_events_reproduces_harness(rated, eng):
     end = raw["y"][-1]
     for k in (cy.Y_M, cy.Y_T, cy.Y_PHI, cy.Y_W, cy.Y_Q):
         assert y[k] == pytest.approx(end[k], rel=1e-9)
+
+
+def test_reference_count_free_rhs_matches_numba_default_build(rated, eng):
+    # enginelab._jit.kernel compiles without numba's reference counting (docs/design.md, "Kernels"); the
+    # right-hand side compiled with numba's defaults must give the same derivatives at every node of a
+    # fired cycle (same arithmetic: only the bookkeeping of the array arguments differs)
+    from numba import njit
+
+    from enginelab import _jit
+
+    assert _jit.NRT_FREE                                    # the option exists in the installed numba
+    rhs_default = njit(cy.cylinder_rhs_kernel.py_func)
+    raw = rated.raw
+    cyl, cdt, comb, gas = cy.pack_cylinder(eng, RATED["fuel_mass"])
+    inlet, exhaust = np.empty(cy.N_PL), np.empty(cy.N_PL)
+    cy.plenum_state_kernel(3.7e5, 320.0, 0.0, gas, inlet)
+    cy.plenum_state_kernel(2.9e5, 750.0, rated.cycles.exhaust_phi.iloc[-2], gas, exhaust)
+    ev = raw["ev"].copy()
+    omega = math.pi * RATED["speed_rpm"] / 30.0
+    d1, d2 = np.empty(cy.N_Y), np.empty(cy.N_Y)
+    a1, a2 = np.empty(cy.N_AUX), np.empty(cy.N_AUX)
+    for theta, y in zip(raw["theta"][::7], raw["y"][::7]):
+        cy.cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, d1, a1)
+        rhs_default(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, d2, a2)
+        np.testing.assert_array_equal(d1, d2)
+        np.testing.assert_array_equal(a1, a2)
+
+
+def test_kernel_without_reference_counting_refuses_to_allocate():
+    # the compiler, not a convention, keeps allocations out of _jit.kernel functions
+    import numba
+
+    from enginelab._jit import kernel
+
+    @kernel
+    def allocates(n):
+        return np.empty(n)
+
+    with pytest.raises(numba.core.errors.TypingError):
+        allocates(3)
