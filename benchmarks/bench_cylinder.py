@@ -22,8 +22,13 @@ import numpy as np
 RATED = dict(speed_rpm=1200.0, fuel_mass=0.52e-3, inlet=(3.7e5, 320.0), exhaust=(2.9e5, 750.0))
 
 
-def kernel_time_per_cycle(step_deg: float, repeats: int, scheme: str = "rk4") -> float:
-    """Best-of-3 wall time of one cycle of the numba loop [s], state from a converged run."""
+def kernel_time_per_cycle(step_deg: float, repeats: int, scheme: str = "rk4", blocks: int = 3):
+    """(best, median) over ``blocks`` blocks of the mean wall time of one cycle of the numba loop [s].
+
+    The state comes from a converged run. The best block is the figure to compare with the
+    target (this VM's run-to-run noise is +-30 %, in slow phases of seconds); the median shows
+    the spread.
+    """
     import enginelab as el
     from enginelab import cylinder as cy
 
@@ -40,17 +45,17 @@ def kernel_time_per_cycle(step_deg: float, repeats: int, scheme: str = "rk4") ->
     ev = np.zeros(cy.N_EV)
     omega = math.pi * RATED["speed_rpm"] / 30.0
     th0 = math.radians(cyl[cy.CY_IVC])
-    best = math.inf
+    times = []
     k = 0
-    for _ in range(3):
+    for _ in range(blocks):
         t0 = time.perf_counter()
         for _ in range(repeats):
             k += 1
             st, _ = cy.integrate_cycle_kernel(th0 + 4 * math.pi * k, n, h, y, omega, cyl, cdt, comb, ev,
                                               inlet, exhaust, gas, out_t, out_y, out_a, cy._SCHEMES[scheme])
             assert st == 0
-        best = min(best, (time.perf_counter() - t0) / repeats)
-    return best
+        times.append((time.perf_counter() - t0) / repeats)
+    return min(times), float(np.median(times))
 
 
 def wrapper_time_per_cycle(step_deg: float, cycles: int, scheme: str = "rk4") -> float:
@@ -66,7 +71,7 @@ def wrapper_time_per_cycle(step_deg: float, cycles: int, scheme: str = "rk4") ->
 def main():
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         # child: pure-Python run of the same kernels, one cycle
-        print(json.dumps({"t": kernel_time_per_cycle(float(sys.argv[1]), 1)}))
+        print(json.dumps({"t": kernel_time_per_cycle(float(sys.argv[1]), 1)[0]}))
         return
     import enginelab as el
 
@@ -75,15 +80,15 @@ def main():
     el.simulate_cylinder(eng, cycles=1, **RATED)
     print(f"first call (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
     ref = el.simulate_cylinder(eng, step_deg=0.1, **RATED)["imep_bar"]
-    print(f"{'scheme':>6} {'step':>6} {'ms/cycle':>9} {'cycles/s':>9} {'wrapper ms/cycle':>17} "
+    print(f"{'scheme':>6} {'step':>6} {'ms/cycle':>9} {'(median)':>9} {'cycles/s':>9} {'wrapper ms/cycle':>17} "
           f"{'IMEP vs 0.1 deg RK4':>20}")
     rows = {}
     for scheme, step in (("rk4", 0.5), ("rk4", 1.0), ("rk2", 0.5), ("rk2", 1.0)):
-        tk = kernel_time_per_cycle(step, 20, scheme)
+        tk, tmed = kernel_time_per_cycle(step, 10, scheme, blocks=15)
         tw = wrapper_time_per_cycle(step, 10, scheme)
         imep = el.simulate_cylinder(eng, step_deg=step, scheme=scheme, **RATED)["imep_bar"]
         rows[(scheme, step)] = (tk, imep / ref - 1)
-        print(f"{scheme:>6} {step:>5.1f}°  {tk * 1e3:9.3f} {1 / tk:9.0f} {tw * 1e3:17.3f} {100 * (imep / ref - 1):+19.3f}%")
+        print(f"{scheme:>6} {step:>5.1f}°  {tk * 1e3:9.3f} {tmed * 1e3:9.3f} {1 / tk:9.0f} {tw * 1e3:17.3f} {100 * (imep / ref - 1):+19.3f}%")
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     try:
         out = subprocess.run([sys.executable, __file__, "0.5"], env=env, capture_output=True, text=True,

@@ -2,8 +2,8 @@
 
 Prints (no assertions; targets from SPEC section 12 / the whole-engine issue):
 * one-off cost of the first call in this process (numba loads or compiles the kernels);
-* x real time at 1200 rpm, 100 % load, at the published step (1 degCA) and at 0.5 degCA
-  (target >= 20x, aim 100x);
+* x real time at 1200 rpm, 100 % load, at the published step (1 degCA) and at 0.5 degCA with the
+  default scheme, and at 1 degCA with RK3 and RK4 (target >= 20x, aim 100x);
 * wall time of a converged 100 % steady state from the default start (target <= 3 s);
 * wall time of a 30 s transient (50 -> 100 % load step, governor acting; target <= 10 s).
 
@@ -47,7 +47,9 @@ def main():
     print(f"converged 100 % steady state from the default start: {steady:.2f} s wall, {r.cycles_to_converge} cycles "
           f"(target <= 3 s)")
 
-    for step in (1.0, 0.5):
+    default = em.SCHEME
+    for scheme, step in ((default, 1.0), (default, 0.5), ("rk3", 1.0), ("rk4", 1.0)):
+        em.SCHEME = scheme                                  # read when a model is built
         m = em._Model(eng, step)
         Y, evs = m.initial_state(1.0, 1200.0)
         run = em.EngineRun(m, Y, evs, Load.power(500e3, 1200.0))
@@ -59,8 +61,9 @@ def main():
             res = run.cycle(fixed_fuel=fuel)
         wall = time.perf_counter() - t0
         sim = n * 120.0 / 1200.0
-        print(f"step {step:.1f} degCA: {wall / n * 1e3:.2f} ms per engine cycle, {sim / wall:.1f} x real time "
+        print(f"{scheme} at {step:.1f} degCA: {wall / n * 1e3:.2f} ms per engine cycle, {sim / wall:.1f} x real time "
               f"(target >= 20 x)")
+    em.SCHEME = default
 
     s50 = el.simulate_steady(eng, load=0.5)
     w0, w1 = s50.speed_rpm * math.pi / 30, 1200 * math.pi / 30

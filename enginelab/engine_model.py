@@ -811,7 +811,7 @@ DEFAULT_STEP_DEG = 1.0
 #: start of injection), not from the order of the method: against a 0.1 degCA RK4 run at the
 #: rating, IMEP is -0.07 % (rk2), -0.14 % (rk3, rk4); p_max +0.1 % / -0.8 %; FMEP -0.11 % /
 #: 0.00 %; TC speed -0.2 % / +0.2 %. The cheapest is the default (benchmarks/bench_engine.py:
-#: about 26x real time against 17x for rk3 and 13x for rk4).
+#: about 50x real time against 36x for rk3 and 27x for rk4).
 SCHEME = "rk2"
 
 _OPERATING_LINE = None

@@ -118,14 +118,26 @@ def test_receiver_flows_close(rated):
     assert dmfb == pytest.approx(end[cy.Y_FBIN] + end[cy.Y_FBEX] + end[cy.Y_MF], abs=1e-4 * end[cy.Y_MF])
 
 
-def test_step_convergence_of_imep(eng):
-    fine = el.simulate_cylinder(eng, step_deg=0.1, **RATED)
-    coarse = el.simulate_cylinder(eng, step_deg=0.5, **RATED)
+# rated (the bench case) and two part loads at 1200 rpm with less fuel and boost (fuel, inlet, exhaust)
+STEP_CASES = {
+    "rated": RATED,
+    "75 %": dict(speed_rpm=1200.0, fuel_mass=0.39e-3, inlet=(2.9e5, 315.0), exhaust=(2.3e5, 700.0)),
+    "50 %": dict(speed_rpm=1200.0, fuel_mass=0.26e-3, inlet=(1.9e5, 310.0), exhaust=(1.6e5, 650.0)),
+}
+
+
+@pytest.mark.parametrize("case", list(STEP_CASES))
+def test_step_convergence_of_imep(eng, case):
+    # the issue's accuracy criterion for the results' step: IMEP at 0.5 degCA within 0.1 % of a 0.1 degCA run
+    # (measured: -0.025 / -0.018 / -0.051 %)
+    kw = STEP_CASES[case]
+    fine = el.simulate_cylinder(eng, step_deg=0.1, **kw)
+    coarse = el.simulate_cylinder(eng, step_deg=0.5, **kw)
     assert coarse["imep_bar"] == pytest.approx(fine["imep_bar"], rel=1e-3)
-    # 1 degCA, the engine model's published step: with the calibrated (faster, 100 degCA) Watson
-    # combustion it is 0.11 % off the 0.1 degCA run (measured), so the 0.1 % criterion is met at
-    # 0.5 degCA, not at 1 degCA; this guards the 1 degCA error at 0.2 %
-    one = el.simulate_cylinder(eng, step_deg=1.0, **RATED)
+    # 1 degCA, the engine model's step: -0.002 / -0.051 / -0.064 % (measured). The error is set by the
+    # events inside a step (ignition, valve opening), not by the order of RK4, so it does not fall
+    # steadily with the step (0.25 degCA gives +0.059 % at the rating); guarded at 0.2 %
+    one = el.simulate_cylinder(eng, step_deg=1.0, **kw)
     assert one["imep_bar"] == pytest.approx(fine["imep_bar"], rel=2e-3)
 
 
