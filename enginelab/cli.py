@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -227,8 +228,10 @@ def _build_study(p):
         from .report import comparison_markdown, write_report
         from .studies import run_study
         res = run_study(args.name, args.engine, progress=not args.no_progress)
-        written = write_report(res, args.output)
-        print(f"enginelab study {args.name}: {res.engine.name}, {res.wall_time_s:.1f} s of simulation")
+        t0 = time.perf_counter()
+        write_report(res, args.output)
+        print(f"enginelab study {args.name}: {res.engine.name}; wall time {res.wall_time_s:.1f} s simulating, "
+              f"{time.perf_counter() - t0:.1f} s writing the report")
         print()
         print(comparison_markdown(res))
         print()
