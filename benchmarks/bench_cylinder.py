@@ -5,7 +5,8 @@ Prints, for the 5L16/24 at rated conditions (1200 rpm, 0.52 g/cycle, inlet 3.7 b
 exhaust 2.9 bar / 750 K), the wall time per cycle of the numba loop (integrate_cycle_kernel,
 excluding one-off compilation) at 0.5 degCA (the results' step) and 1.0 degCA, the time per
 cycle of the whole simulate_cylinder call, and the ratio to the same model with
-NUMBA_DISABLE_JIT=1 (run in a subprocess), for RK4 and Heun's RK2. Target (issue): one cycle
+NUMBA_DISABLE_JIT=1 (run in a subprocess), for RK4 and Heun's RK2, and the IMEP error against a
+0.1 degCA RK4 run at the rating and at two part loads. Target (issue): one cycle
 at 0.5 degCA, or a step of equal accuracy (IMEP within 0.1 % of a 0.1 degCA run), in <= 1 ms.
 """
 from __future__ import annotations
@@ -20,6 +21,12 @@ import time
 import numpy as np
 
 RATED = dict(speed_rpm=1200.0, fuel_mass=0.52e-3, inlet=(3.7e5, 320.0), exhaust=(2.9e5, 750.0))
+# the accuracy is checked at the rating and at two part loads (the cases of tests/test_cylinder.py)
+ACCURACY_CASES = {
+    "rated": RATED,
+    "75 %": dict(speed_rpm=1200.0, fuel_mass=0.39e-3, inlet=(2.9e5, 315.0), exhaust=(2.3e5, 700.0)),
+    "50 %": dict(speed_rpm=1200.0, fuel_mass=0.26e-3, inlet=(1.9e5, 310.0), exhaust=(1.6e5, 650.0)),
+}
 
 
 def kernel_time_per_cycle(step_deg: float, repeats: int, scheme: str = "rk4", blocks: int = 3):
@@ -79,16 +86,18 @@ def main():
     t0 = time.perf_counter()
     el.simulate_cylinder(eng, cycles=1, **RATED)
     print(f"first call (numba compile or cache load): {time.perf_counter() - t0:.2f} s")
-    ref = el.simulate_cylinder(eng, step_deg=0.1, **RATED)["imep_bar"]
-    print(f"{'scheme':>6} {'step':>6} {'ms/cycle':>9} {'(median)':>9} {'cycles/s':>9} {'wrapper ms/cycle':>17} "
-          f"{'IMEP vs 0.1 deg RK4':>20}")
+    refs = {c: el.simulate_cylinder(eng, step_deg=0.1, **kw)["imep_bar"] for c, kw in ACCURACY_CASES.items()}
+    print(f"{'scheme':>6} {'step':>6} {'ms/cycle':>9} {'(median)':>9} {'cycles/s':>9} {'wrapper ms/cycle':>17}   "
+          "IMEP vs 0.1 deg RK4 at " + " / ".join(ACCURACY_CASES))
     rows = {}
     for scheme, step in (("rk4", 0.5), ("rk4", 1.0), ("rk2", 0.5), ("rk2", 1.0)):
         tk, tmed = kernel_time_per_cycle(step, 10, scheme, blocks=15)
         tw = wrapper_time_per_cycle(step, 10, scheme)
-        imep = el.simulate_cylinder(eng, step_deg=step, scheme=scheme, **RATED)["imep_bar"]
-        rows[(scheme, step)] = (tk, imep / ref - 1)
-        print(f"{scheme:>6} {step:>5.1f}°  {tk * 1e3:9.3f} {tmed * 1e3:9.3f} {1 / tk:9.0f} {tw * 1e3:17.3f} {100 * (imep / ref - 1):+19.3f}%")
+        errs = [el.simulate_cylinder(eng, step_deg=step, scheme=scheme, **kw)["imep_bar"] / refs[c] - 1
+                for c, kw in ACCURACY_CASES.items()]
+        rows[(scheme, step)] = (tk, max(errs, key=abs))
+        print(f"{scheme:>6} {step:>5.1f}°  {tk * 1e3:9.3f} {tmed * 1e3:9.3f} {1 / tk:9.0f} {tw * 1e3:17.3f}   "
+              + " / ".join(f"{100 * e:+.3f} %" for e in errs))
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     try:
         out = subprocess.run([sys.executable, __file__, "0.5"], env=env, capture_output=True, text=True,
@@ -101,7 +110,7 @@ def main():
     for (scheme, step), (tk, err) in rows.items():
         ok = tk <= 1e-3 and abs(err) <= 1e-3
         print(f"target <= 1 ms per cycle with IMEP within 0.1 % of 0.1 degCA, {scheme} at {step}°: "
-              f"{tk * 1e3:.2f} ms, {100 * err:+.3f} % ({'meets' if ok else 'misses'})")
+              f"{tk * 1e3:.2f} ms, worst {100 * err:+.3f} % ({'meets' if ok else 'misses'})")
 
 
 if __name__ == "__main__":
