@@ -5,7 +5,7 @@ Prints, for the 5L16/24 at rated conditions (1200 rpm, 0.52 g/cycle, inlet 3.7 b
 exhaust 2.9 bar / 750 K), the wall time per cycle of the numba loop (integrate_cycle_kernel,
 excluding one-off compilation) at 0.5 degCA (the results' step) and 1.0 degCA, the time per
 cycle of the whole simulate_cylinder call, and the ratio to the same model with
-NUMBA_DISABLE_JIT=1 (run in a subprocess), for RK4 and Heun's RK2, and the IMEP error against a
+NUMBA_DISABLE_JIT=1 (run in a subprocess), for RK4, Kutta's RK3 and Heun's RK2, and the IMEP error against a
 0.1 degCA RK4 run at the rating and at two part loads. Target (issue): one cycle
 at 0.5 degCA, or a step of equal accuracy (IMEP within 0.1 % of a 0.1 degCA run), in <= 1 ms.
 """
@@ -90,7 +90,7 @@ def main():
     print(f"{'scheme':>6} {'step':>6} {'ms/cycle':>9} {'(median)':>9} {'cycles/s':>9} {'wrapper ms/cycle':>17}   "
           "IMEP vs 0.1 deg RK4 at " + " / ".join(ACCURACY_CASES))
     rows = {}
-    for scheme, step in (("rk4", 0.5), ("rk4", 1.0), ("rk2", 0.5), ("rk2", 1.0)):
+    for scheme, step in (("rk4", 0.5), ("rk3", 0.5), ("rk4", 1.0), ("rk3", 1.0), ("rk2", 0.5)):
         tk, tmed = kernel_time_per_cycle(step, 10, scheme, blocks=15)
         tw = wrapper_time_per_cycle(step, 10, scheme)
         errs = [el.simulate_cylinder(eng, step_deg=step, scheme=scheme, **kw)["imep_bar"] / refs[c] - 1

@@ -38,11 +38,13 @@ Kernels for reuse (the whole-engine model)
     INTO the cylinder: a receiver adds minus these), the burn rate, the heat-release rate
     (mdot_f LHV), the wall heat flow and the Woschni coefficient.
 ``rk4_step_kernel(theta, h, y, omega, ...)``: one RK4 step in crank angle (dy/dtheta = dy/dt / omega).
-``step_events_kernel(theta_old, h, id_old, y, ...)``: ignition and IVC events after a step, for a
+``step_events_kernel(theta_old, h, id_old, y, ...)``: SOI, ignition and IVC events after a step, for a
     loop that runs several cylinders at different phases (the engine model).
 ``integrate_cycle_kernel(...)``: the harness loop (numba), one cycle IVC -> IVC.
 
-Integration: fixed-step classical RK4 in crank angle, 0.5 degCA by default. The accumulators
+Integration: fixed-step classical RK4 (or Kutta RK3, Heun RK2) in crank angle, 0.5 degCA by
+default; the start of injection and the ignition inside a step are handled as events
+(:func:`soi_event_kernel`, :func:`ignition_event_kernel`). The accumulators
 (work, wall heat, valve mass and enthalpy flows, fuel enthalpy) are integrated as extra
 states of the same RK4, so the cycle's mass and energy balances close to the integration
 error of (m, T, Phi) itself.
@@ -171,8 +173,9 @@ _RAD2DEG = 180.0 / math.pi
 
 # integration schemes of integrate_cycle_kernel
 SCHEME_RK4 = 4
+SCHEME_RK3 = 3
 SCHEME_RK2 = 2
-_SCHEMES = {"rk4": SCHEME_RK4, "rk2": SCHEME_RK2}
+_SCHEMES = {"rk4": SCHEME_RK4, "rk3": SCHEME_RK3, "rk2": SCHEME_RK2}
 
 # status codes of integrate_cycle_kernel
 ST_OK = 0
@@ -350,8 +353,14 @@ def ignition_event_kernel(theta_old, h, id_old, id_new, omega, comb, ev, cyl):
     """Ignition when the delay integral crosses 1 in the step theta_old -> theta_old + h (linear in the step)."""
     if ev[EV_IGNITED] > 0.5 or id_new < 1.0:
         return
-    frac = (1.0 - id_old) / (id_new - id_old) if id_new > id_old else 1.0
-    th = theta_old + frac * h
+    # the integral starts at SOI: if SOI lies inside this step, interpolate from there (soi_event_kernel)
+    t0 = theta_old
+    i0 = id_old
+    if ev[EV_THETA_SOI] > theta_old:
+        t0 = ev[EV_THETA_SOI]
+        i0 = 0.0
+    frac = (1.0 - i0) / (id_new - i0) if id_new > i0 else 1.0
+    th = t0 + frac * (theta_old + h - t0)
     ev[EV_IGNITED] = 1.0
     ev[EV_THETA_IGN] = th
     tau_id = (th - ev[EV_THETA_SOI]) / omega
@@ -368,14 +377,38 @@ def ignition_event_kernel(theta_old, h, id_old, id_new, omega, comb, ev, cyl):
 
 
 @kernel
+def soi_event_kernel(theta_old, h, y, omega, cyl, comb, ev, gas):
+    """Start of injection inside the step theta_old -> theta_old + h [rad]: restart the delay integral at SOI.
+
+    The RHS switches the Livengood-Wu integrand 1/tau_id on at ``theta >= SOI``, so within the
+    step that contains SOI the stages sample it as a step function and the integral is
+    quantized to the stage points (at 1 degCA the ignition angle moved in 0.3-0.7 degCA stairs
+    as SOI moved smoothly). After that step the integral is replaced by its value over the
+    part of the step after SOI, the integrand taken at the step's end state:
+    y_ID = (theta_end - SOI) / (omega tau_id(p_end, T_end)). Call before
+    :func:`ignition_event_kernel`, which then interpolates the ignition from SOI.
+    """
+    th1 = theta_old + h
+    soi = ev[EV_THETA_SOI]
+    if ev[EV_IGNITED] > 0.5 or cyl[CY_FUEL_MASS] <= 0.0 or not (theta_old < soi <= th1):
+        return
+    V = cyl[CY_VC] + cyl[CY_AP] * piston_position_kernel(th1, cyl[CY_CRANK], cyl[CY_CONROD])
+    R = _gas.props_kernel(y[Y_T], y[Y_PHI], gas)[0]
+    p = y[Y_M] * R * y[Y_T] / V
+    tau = ignition_delay_kernel(p, y[Y_T], comb[CP_DELAY_A], comb[CP_DELAY_N], comb[CP_DELAY_TA])
+    y[Y_ID] = (th1 - soi) / (omega * tau)
+
+
+@kernel
 def step_events_kernel(theta_old, h, id_old, y, omega, cyl, comb, ev, gas):
     """Events after a step theta_old -> theta_old + h [rad] (for a loop that does not stop at IVC).
 
-    Detects ignition (delay integral crossing 1; ``id_old`` = y[Y_ID] before the step) and
+    Restarts the delay integral at SOI (:func:`soi_event_kernel`), detects ignition (delay integral crossing 1; ``id_old`` = y[Y_ID] before the step) and
     the crossing of inlet-valve closure, where it calls :func:`ivc_event_kernel` (new
     Woschni reference, combustion reset). Returns 1 if IVC was crossed, else 0. Call
     :func:`ivc_event_kernel` once before the first step to initialise ``ev``.
     """
+    soi_event_kernel(theta_old, h, y, omega, cyl, comb, ev, gas)
     ignition_event_kernel(theta_old, h, id_old, y[Y_ID], omega, comb, ev, cyl)
     ivc = cyl[CY_IVC]
     x0 = theta_old * _RAD2DEG - ivc
@@ -426,6 +459,26 @@ def rk2_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas,
 
 
 @kernel
+def rk3_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, k3, ytmp, aux,
+                    aux_scratch):
+    """One step of Kutta's third-order method of size h [rad]; y is updated in place (3 evaluations).
+
+    The engine model's default scheme (``engine_model.SCHEME``): nodes 0, h/2, h, weights 1/6, 4/6, 1/6.
+    """
+    n = y.shape[0]
+    inv = 1.0 / omega
+    cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, aux)
+    for i in range(n):
+        ytmp[i] = y[i] + 0.5 * h * k1[i] * inv
+    cylinder_rhs_kernel(theta + 0.5 * h, ytmp, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k2, aux_scratch)
+    for i in range(n):
+        ytmp[i] = y[i] - h * k1[i] * inv + 2.0 * h * k2[i] * inv
+    cylinder_rhs_kernel(theta + h, ytmp, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k3, aux_scratch)
+    for i in range(n):
+        y[i] += h / 6.0 * (k1[i] + 4.0 * k2[i] + k3[i]) * inv
+
+
+@kernel
 def _check_state(y, aux):
     T = y[Y_T]
     if not math.isfinite(T):
@@ -442,7 +495,7 @@ def _check_state(y, aux):
 @njit(cache=True)
 def integrate_cycle_kernel(theta_start, n_steps, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas,
                            out_theta, out_y, out_aux, scheme=SCHEME_RK4):
-    """Integrate one cycle of n_steps steps (RK4, or Heun RK2 with ``scheme`` = SCHEME_RK2) from IVC.
+    """Integrate one cycle of n_steps steps (RK4, or Kutta RK3 / Heun RK2 with ``scheme``) from IVC.
 
     Calls the IVC event at the start, resets the accumulators, records theta, y and aux
     at the n_steps + 1 nodes. Returns (status, step): status 0 = ok, else a ``ST_*`` code
@@ -473,6 +526,9 @@ def integrate_cycle_kernel(theta_start, n_steps, h, y, omega, cyl, cdt, comb, ev
         if scheme == SCHEME_RK2:
             rk2_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, ytmp, aux,
                             aux_scratch)
+        elif scheme == SCHEME_RK3:
+            rk3_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, k3, ytmp, aux,
+                            aux_scratch)
         else:
             rk4_step_kernel(theta, h, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, k1, k2, k3, k4, ytmp, aux,
                             aux_scratch)
@@ -480,6 +536,7 @@ def integrate_cycle_kernel(theta_start, n_steps, h, y, omega, cyl, cdt, comb, ev
             out_aux[s, i] = aux[i]
         if not (aux[AX_P] > 0.0) or not math.isfinite(aux[AX_P]):
             return ST_P, s
+        soi_event_kernel(theta, h, y, omega, cyl, comb, ev, gas)
         ignition_event_kernel(theta, h, id_old, y[Y_ID], omega, comb, ev, cyl)
         theta = theta_start + (s + 1) * h
         st = _check_state(y, aux)
@@ -639,9 +696,9 @@ def simulate_cylinder(engine, *, speed_rpm, fuel_mass, inlet, exhaust, step_deg=
         False shuts the valves / switches off wall heat transfer (closed-cycle checks).
     initial_temperature : float, optional
         Gas temperature at the first IVC; default the inlet temperature. [K]
-    scheme : {"rk4", "rk2"}
-        Classical RK4 (default) or Heun's RK2 (half the cost per step; at 1 degCA the
-        engine model's choice, see ``benchmarks/bench_cylinder.py`` for its accuracy).
+    scheme : {"rk4", "rk3", "rk2"}
+        Classical RK4 (default), Kutta's RK3 (the engine model's scheme, 3/4 of the cost) or
+        Heun's RK2 (half the cost); ``benchmarks/bench_cylinder.py`` prints their accuracy.
 
     Returns
     -------

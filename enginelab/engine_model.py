@@ -18,7 +18,7 @@ This is the filling-and-emptying model of the thesis' chapter 4 (MOTHER-type, Ky
 * PI governor with a charge-air (smoke) limiter sets the fuel of each cylinder at its
   inlet-valve closure.
 
-Integration: Heun's second-order Runge-Kutta (or Kutta RK3, classical RK4: :data:`SCHEME`) in
+Integration: Kutta's third-order Runge-Kutta (or Heun RK2, classical RK4: :data:`SCHEME`) in
 the crank angle of cylinder 1 (dY/dtheta = (dY/dt)/omega), fixed step (1 degCA by default), one state
 vector for the whole engine. Work, heat,
 friction and flow integrals are carried as extra states of the same integrator, so the balances
@@ -472,6 +472,7 @@ def run_cycle_kernel(theta_start, n_steps, h, Y, offsets, cyls, cdt, comb, evs, 
             b = N_HEAD + k * NB
             yk = Y[b:b + _cyl.N_Y]
             th_old = theta - offsets[k]
+            _cyl.soi_event_kernel(th_old, h, yk, Y[H_W], cyls[k], comb, evs[k], gas)
             _cyl.ignition_event_kernel(th_old, h, id_old[k], yk[_cyl.Y_ID], Y[H_W], comb, evs[k], cyls[k])
             ivc = cyls[k, _cyl.CY_IVC] * math.pi / 180.0
             th_new = theta_new - offsets[k]
@@ -807,12 +808,12 @@ def _public(res: dict) -> dict:
 #: run; p_max, the largest value at the step nodes, is within 1 % (the peak falls between nodes).
 DEFAULT_STEP_DEG = 1.0
 #: Integration scheme: "rk2" (Heun, 2 evaluations per step), "rk3" (Kutta, 3) or "rk4" (4).
-#: At 1 degCA the step error comes from the events inside a step (valve opening, ignition,
-#: start of injection), not from the order of the method: against a 0.1 degCA RK4 run at the
-#: rating, IMEP is -0.07 % (rk2), -0.14 % (rk3, rk4); p_max +0.1 % / -0.8 %; FMEP -0.11 % /
-#: 0.00 %; TC speed -0.2 % / +0.2 %. The cheapest is the default (benchmarks/bench_engine.py:
-#: about 50x real time against 36x for rk3 and 27x for rk4).
-SCHEME = "rk2"
+#: Against a 0.1 degCA RK4 run of the converged steady state (measured; 100 % / 50 % load), RK3 at
+#: 1 degCA is within 0.12 % on every summary quantity (p_max +0.01 / -0.12 %, fuel -0.00 / +0.00 %,
+#: charge air +0.01 / +0.03 %), as RK4 is; Heun's RK2 is not (p_max +0.83 / -0.90 %, charge air
+#: -0.63 / +0.38 %, fuel -0.07 / +0.46 %). RK3 is the default: the cheapest scheme that is
+#: converged at 1 degCA (benchmarks/bench_engine.py: about 36x real time; rk2 50x, rk4 27x).
+SCHEME = "rk3"
 
 _OPERATING_LINE = None
 
