@@ -803,16 +803,17 @@ def _public(res: dict) -> dict:
 
 
 # ============================================================================ drivers and results
-#: Crank-angle step of the published results [deg]. At 1 degCA the IMEP is within 0.1 % of a
-#: 0.5 degCA run at the rating (tests/test_engine_model.py) and 0.14 % below a 0.1 degCA RK4
-#: run; p_max, the largest value at the step nodes, is within 1 % (the peak falls between nodes).
+#: Crank-angle step of the published results [deg]. Against a 0.1 degCA RK4 run of the converged
+#: steady state (measured, calibrated engine file): at 100 % load every summary quantity within
+#: 0.01 %; at 50 % load fuel +0.03 %, BSFC +0.04 %, charge air +0.11 %, TC speed +0.10 %, p_max
+#: -0.28 % (the part-load premixed spike is not resolved at 1 degCA; 0.5 degCA gives -0.26 %). IMEP is held by the steady driver (brake power), so it shows no step error.
 DEFAULT_STEP_DEG = 1.0
 #: Integration scheme: "rk2" (Heun, 2 evaluations per step), "rk3" (Kutta, 3) or "rk4" (4).
-#: Against a 0.1 degCA RK4 run of the converged steady state (measured; 100 % / 50 % load), RK3 at
-#: 1 degCA is within 0.12 % on every summary quantity (p_max +0.01 / -0.12 %, fuel -0.00 / +0.00 %,
-#: charge air +0.01 / +0.03 %), as RK4 is; Heun's RK2 is not (p_max +0.83 / -0.90 %, charge air
-#: -0.63 / +0.38 %, fuel -0.07 / +0.46 %). RK3 is the default: the cheapest scheme that is
-#: converged at 1 degCA (benchmarks/bench_engine.py: about 36x real time; rk2 50x, rk4 27x).
+#: At 1 degCA RK3 and RK4 give the same results (the figures above); Heun's RK2 does not (50 %
+#: load: fuel +0.70 %, p_max -0.57 %, charge air +0.24 %). RK3 is the default: the cheapest
+#: scheme converged at 1 degCA (benchmarks/bench_engine.py: about 36x real time; rk2 50x,
+#: rk4 27x). Start of injection and ignition inside a step are events (cylinder.soi_event_kernel,
+#: cylinder.ignition_event_kernel), so the step does not quantize the combustion timing.
 SCHEME = "rk3"
 
 _OPERATING_LINE = None

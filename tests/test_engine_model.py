@@ -48,7 +48,7 @@ def test_energy_balance_of_a_converged_cycle(rated):
     total = b["brake_work_kJ"] + b["friction_work_kJ"] + b["wall_heat_kJ"] + b["exhaust_enthalpy_kJ"]
     assert total == pytest.approx(b["fuel_energy_kJ"], rel=5e-3)
     # with the change of stored energy the first law closes to the integration error of the states
-    # (m, T, Phi): ~3e-5 with Heun RK2 at 1 degCA, ~2e-8 with RK4 (the target is 5e-3)
+    # (m, T, Phi): ~5e-6 with Kutta RK3 at 1 degCA (3e-5 with Heun RK2; the target is 5e-3)
     assert abs(b["energy_residual"]) < 1e-4
     # sanity of the split: the brake work is 40-50 % of the fuel energy for this class of engine
     assert 0.40 < b["brake_work_kJ"] / b["fuel_energy_kJ"] < 0.50
@@ -71,12 +71,15 @@ def test_two_start_states_converge_to_the_same_point(engine, rated):
 
 
 def test_step_size_accuracy(engine, rated):
-    # the published step (1 degCA) against 0.5 degCA: IMEP within 0.1 %
-    fine = el.simulate_steady(engine, load=1.0, step_deg=0.5, start=rated)
+    # the published step (1 degCA, engine_model.SCHEME) against the same scheme at 0.25 degCA. The steady
+    # driver holds the brake power, so the step error shows in the fuel, the pressures and the TC, not in
+    # IMEP: all within 0.2 %. Measured with RK3: <= 0.02 % (docs/design.md gives the 50 % load figures,
+    # where the step error is larger: p_max -0.28 % against a 0.1 degCA RK4 run)
+    fine = el.simulate_steady(engine, load=1.0, step_deg=0.25, start=rated)
     assert rated.summary.attrs["cycles"] > 0
-    assert fine["imep_bar"] == pytest.approx(rated["imep_bar"], rel=1e-3)
-    # p_max is the largest node value: at 1 degCA the node sampling of the sharp peak costs < 1 %
-    assert fine["p_max_bar"] == pytest.approx(rated["p_max_bar"], rel=1e-2)
+    for key in ("imep_bar", "fuel_per_cycle_mg", "p_max_bar", "charge_air_pressure_bar", "tc_speed_rpm",
+                "fmep_bar", "turbine_inlet_temperature_C"):
+        assert fine[key] == pytest.approx(rated[key], rel=2e-3), key
 
 
 # ------------------------------------------------------------------ crankshaft dynamics

@@ -1,7 +1,7 @@
 """Write data/traces/engine_model_1200rpm_100pct.csv: the engine model's own pressure traces.
 
 The calibrated enginelab engine model (data/engines/man_5l16_24.toml) at 100 % load and
-1200 rpm, converged, RK4 at 0.5 degCA: the absolute pressure of all five cylinders against
+1200 rpm, converged, the model's default scheme at 0.5 degCA: the absolute pressure of all five cylinders against
 the crank angle of cylinder 1 (0 = its firing TDC), one cycle. Unlike
 sample_1200rpm_100pct.csv (a single-cylinder closed-cycle stand-in), this trace comes
 from the full filling-and-emptying model: gas exchange through the valves, receivers,
@@ -25,7 +25,7 @@ def main():
         "# Cylinder-pressure traces of the MAN B&W 5L16/24 at 100 % load (500 kW), 1200 rpm, computed by the",
         "# enginelab engine model (data/traces/make_model_trace.py; calibrated engine file "
         "data/engines/man_5l16_24.toml).",
-        f"# Converged after {r.cycles_to_converge} cycles, RK4 at 0.5 degCA. Model values: IMEP {r['imep_bar']:.3f} bar, "
+        f"# Converged after {r.cycles_to_converge} cycles, {el.engine_model.SCHEME.upper()} at 0.5 degCA. Model values: IMEP {r['imep_bar']:.3f} bar, "
         f"FMEP {r['fmep_bar']:.4f} bar, BMEP {r['bmep_bar']:.3f} bar, p_max {r['p_max_bar']:.2f} bar; "
         f"crankcase {eng.crankshaft.crankcase_pressure / 1e5:.2f} bar abs.",
         "# Crank angle of cylinder 1, 0 = its firing TDC, 0..720 degCA; cylinder k is at its own angle theta - "
