@@ -3,7 +3,7 @@
 Prints (no assertions; targets from SPEC section 12 / the whole-engine issue):
 * one-off cost of the first call in this process (numba loads or compiles the kernels);
 * x real time at 1200 rpm, 100 % load, at the published step (1 degCA) and at 0.5 degCA with the
-  default scheme, and at 1 degCA with RK3 and RK4 (target >= 20x, aim 100x);
+  default scheme, and at 1 degCA with the other two schemes (target >= 20x, aim 100x);
 * wall time of a converged 100 % steady state from the default start (target <= 3 s);
 * wall time of a 30 s transient (50 -> 100 % load step, governor acting; target <= 10 s).
 
@@ -48,7 +48,8 @@ def main():
           f"(target <= 3 s)")
 
     default = em.SCHEME
-    for scheme, step in ((default, 1.0), (default, 0.5), ("rk3", 1.0), ("rk4", 1.0)):
+    others = [(sc, 1.0) for sc in ("rk2", "rk3", "rk4") if sc != default]
+    for scheme, step in [(default, 1.0), (default, 0.5), *others]:
         em.SCHEME = scheme                                  # read when a model is built
         m = em._Model(eng, step)
         Y, evs = m.initial_state(1.0, 1200.0)

@@ -129,14 +129,14 @@ STEP_CASES = {
 @pytest.mark.parametrize("case", list(STEP_CASES))
 def test_step_convergence_of_imep(eng, case):
     # the issue's accuracy criterion for the results' step: IMEP at 0.5 degCA within 0.1 % of a 0.1 degCA run,
-    # for RK4 and for Kutta's RK3 (the engine model's scheme). Measured: -0.003 / -0.023 / -0.045 % (RK4)
+    # for RK4 and for Kutta's RK3 (the engine model's scheme). Measured: -0.002 / -0.014 / -0.028 % (RK4)
     kw = STEP_CASES[case]
     fine = el.simulate_cylinder(eng, step_deg=0.1, **kw)
     for scheme in ("rk4", "rk3"):
         coarse = el.simulate_cylinder(eng, step_deg=0.5, scheme=scheme, **kw)
         assert coarse["imep_bar"] == pytest.approx(fine["imep_bar"], rel=1e-3), scheme
-    # 1 degCA (the engine model's step) meets the criterion at the rating (-0.005 %), not at part load
-    # (-0.14 % / -0.28 %): there Watson's premixed spike (17 % of the fuel at the 50 % case, over a few
+    # 1 degCA (the engine model's step) meets the criterion at the rating (-0.003 %), not at part load
+    # (-0.12 % / -0.24 %): there Watson's premixed spike (17 % of the fuel at the 50 % case, over a few
     # degCA) needs the finer step; it is asserted at the rating only
     if case == "rated":
         one = el.simulate_cylinder(eng, step_deg=1.0, **kw)
@@ -147,7 +147,7 @@ def test_step_convergence_of_imep(eng, case):
 def test_ignition_follows_start_of_injection_smoothly_at_1_deg(eng, soi):
     # the delay integral restarts at SOI inside a step (soi_event_kernel): at 1 degCA the ignition angle
     # must match a 0.1 degCA run, not jump in stairs as SOI moves. Before the SOI event it was off by up to
-    # 0.24 degCA (0.612 against 0.829 degCA at SOI -0.6); measured now: <= 0.002 degCA, p_max <= 0.16 %
+    # 0.24 degCA (0.612 against 0.829 degCA at SOI -0.6); measured now: <= 0.002 degCA, p_max <= 0.27 %
     e = eng.replace({"timing.injection_start_deg": soi})
     kw = dict(speed_rpm=1200.0, fuel_mass=0.52e-3, inlet=(3.35e5, 323.0), exhaust=(2.9e5, 790.0))
     one = el.simulate_cylinder(e, step_deg=1.0, **kw)
