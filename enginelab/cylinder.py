@@ -403,8 +403,9 @@ def soi_event_kernel(theta_old, h, y, omega, cyl, comb, ev, gas):
 def step_events_kernel(theta_old, h, id_old, y, omega, cyl, comb, ev, gas):
     """Events after a step theta_old -> theta_old + h [rad] (for a loop that does not stop at IVC).
 
-    Restarts the delay integral at SOI (:func:`soi_event_kernel`), detects ignition (delay integral crossing 1; ``id_old`` = y[Y_ID] before the step) and
-    the crossing of inlet-valve closure, where it calls :func:`ivc_event_kernel` (new
+    Restarts the delay integral at SOI (:func:`soi_event_kernel`), detects ignition (delay
+    integral crossing 1; ``id_old`` = y[Y_ID] before the step) and the crossing of
+    inlet-valve closure, where it calls :func:`ivc_event_kernel` (new
     Woschni reference, combustion reset). Returns 1 if IVC was crossed, else 0. Call
     :func:`ivc_event_kernel` once before the first step to initialise ``ev``.
     """

@@ -806,7 +806,8 @@ def _public(res: dict) -> dict:
 #: Crank-angle step of the published results [deg]. Against a 0.1 degCA RK4 run of the converged
 #: steady state (measured, calibrated engine file): at 100 % load every summary quantity within
 #: 0.01 %; at 50 % load fuel +0.03 %, BSFC +0.04 %, charge air +0.11 %, TC speed +0.10 %, p_max
-#: -0.28 % (the part-load premixed spike is not resolved at 1 degCA; 0.5 degCA gives -0.26 %). IMEP is held by the steady driver (brake power), so it shows no step error.
+#: -0.28 % (the part-load premixed spike is not resolved at 1 degCA; 0.5 degCA gives -0.26 %).
+#: IMEP is held by the steady driver (brake power), so it shows no step error.
 DEFAULT_STEP_DEG = 1.0
 #: Integration scheme: "rk2" (Heun, 2 evaluations per step), "rk3" (Kutta, 3) or "rk4" (4).
 #: At 1 degCA RK3 and RK4 give the same results (the figures above); Heun's RK2 does not (50 %
