@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ._jit import kernel, njit
+from ._jit import kernel
 from .errors import InputError
 from .kinematics import velocity_factor_kernel
 

@@ -327,12 +327,19 @@ def cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas
 
 
 @kernel
-def ivc_event_kernel(theta, y, cyl, comb, ev, gas):
-    """Inlet-valve closure at absolute angle theta [rad]: Woschni reference state, combustion reset."""
+def _volume_pressure_kernel(theta, y, cyl, gas):
+    """(V [m^3], p [Pa]) of the state y at absolute crank angle theta [rad] (for the event kernels)."""
     V = cyl[CY_VC] + cyl[CY_AP] * piston_position_kernel(theta, cyl[CY_CRANK], cyl[CY_CONROD])
     R = _gas.props_kernel(y[Y_T], y[Y_PHI], gas)[0]
+    return V, y[Y_M] * R * y[Y_T] / V
+
+
+@kernel
+def ivc_event_kernel(theta, y, cyl, comb, ev, gas):
+    """Inlet-valve closure at absolute angle theta [rad]: Woschni reference state, combustion reset."""
+    V, p = _volume_pressure_kernel(theta, y, cyl, gas)
     f_s = gas[_gas.I_FS]
-    ev[EV_P_REF] = y[Y_M] * R * y[Y_T] / V
+    ev[EV_P_REF] = p
     ev[EV_T_REF] = y[Y_T]
     ev[EV_V_REF] = V
     ev[EV_THETA_IVC] = theta
@@ -392,9 +399,7 @@ def soi_event_kernel(theta_old, h, y, omega, cyl, comb, ev, gas):
     soi = ev[EV_THETA_SOI]
     if ev[EV_IGNITED] > 0.5 or cyl[CY_FUEL_MASS] <= 0.0 or not (theta_old < soi <= th1):
         return
-    V = cyl[CY_VC] + cyl[CY_AP] * piston_position_kernel(th1, cyl[CY_CRANK], cyl[CY_CONROD])
-    R = _gas.props_kernel(y[Y_T], y[Y_PHI], gas)[0]
-    p = y[Y_M] * R * y[Y_T] / V
+    p = _volume_pressure_kernel(th1, y, cyl, gas)[1]
     tau = ignition_delay_kernel(p, y[Y_T], comb[CP_DELAY_A], comb[CP_DELAY_N], comb[CP_DELAY_TA])
     y[Y_ID] = (th1 - soi) / (omega * tau)
 

@@ -81,7 +81,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from ._jit import kernel, njit
+from ._jit import kernel
 from ._arrays import as_float_array, wrap_like
 from ._paths import DATA_DIR
 from .errors import EngineDataError, InputError

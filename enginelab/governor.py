@@ -14,7 +14,7 @@ relative speed error (and per second, for ``ki``).
 """
 from __future__ import annotations
 
-from ._jit import kernel, njit
+from ._jit import kernel
 
 
 # packed parameter indices

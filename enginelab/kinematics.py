@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import vectorize
 
-from ._jit import kernel, njit
+from ._jit import kernel
 from ._arrays import wrap_like
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import vectorize
 
-from ._jit import kernel, njit
+from ._jit import kernel
 from . import units
 from ._arrays import as_float_array, wrap_like
 from ._paths import DATA_DIR

@@ -36,7 +36,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from ._jit import kernel, njit
+from ._jit import kernel
 from ._arrays import as_float_array, wrap_like
 from .errors import InputError
 

@@ -182,14 +182,20 @@ def test_divergence_names_angle_and_quantity(eng):
         el.simulate_cylinder(eng, **{**RATED, "fuel_mass": 0.03}, cycles=1)
 
 
+def _rated_kernel_inputs(eng, rated):
+    """Packed parameters and plenum states of the RATED harness run, for calling the kernels directly."""
+    cyl, cdt, comb, gas = cy.pack_cylinder(eng, RATED["fuel_mass"])
+    inlet, exhaust = np.empty(cy.N_PL), np.empty(cy.N_PL)
+    cy.plenum_state_kernel(*RATED["inlet"], 0.0, gas, inlet)
+    cy.plenum_state_kernel(*RATED["exhaust"], rated.cycles.exhaust_phi.iloc[-2], gas, exhaust)
+    return cyl, cdt, comb, gas, inlet, exhaust
+
+
 def test_generic_loop_with_step_events_reproduces_harness(rated, eng):
     # the engine model will step cylinders itself: rk4_step_kernel + step_events_kernel from the same IVC
     # state must give the harness's cycle (same arithmetic, events at the same steps)
     raw = rated.raw
-    cyl, cdt, comb, gas = cy.pack_cylinder(eng, RATED["fuel_mass"])
-    inlet, exhaust = np.empty(cy.N_PL), np.empty(cy.N_PL)
-    cy.plenum_state_kernel(3.7e5, 320.0, 0.0, gas, inlet)
-    cy.plenum_state_kernel(2.9e5, 750.0, rated.cycles.exhaust_phi.iloc[-2], gas, exhaust)
+    cyl, cdt, comb, gas, inlet, exhaust = _rated_kernel_inputs(eng, rated)
     y = raw["y"][0].copy()
     theta = raw["theta"][0]
     ev = np.zeros(cy.N_EV)
@@ -222,10 +228,7 @@ def test_reference_count_free_rhs_matches_numba_default_build(rated, eng):
     assert _jit.NRT_FREE                                    # the option exists in the installed numba
     rhs_default = njit(cy.cylinder_rhs_kernel.py_func)
     raw = rated.raw
-    cyl, cdt, comb, gas = cy.pack_cylinder(eng, RATED["fuel_mass"])
-    inlet, exhaust = np.empty(cy.N_PL), np.empty(cy.N_PL)
-    cy.plenum_state_kernel(3.7e5, 320.0, 0.0, gas, inlet)
-    cy.plenum_state_kernel(2.9e5, 750.0, rated.cycles.exhaust_phi.iloc[-2], gas, exhaust)
+    cyl, cdt, comb, gas, inlet, exhaust = _rated_kernel_inputs(eng, rated)
     ev = raw["ev"].copy()
     omega = math.pi * RATED["speed_rpm"] / 30.0
     d1, d2 = np.empty(cy.N_Y), np.empty(cy.N_Y)

@@ -57,7 +57,8 @@ TARGET_FMEP = {"50%": 2.0, "75%": 2.34, "100%": 2.7}
 MAX_ITERATIONS = 6
 SOI_GRID = (-2.5, -1.5, -0.5, 0.5)   # [degCA] start of injection, chosen on this grid (see main)
 FMEP_OK = 0.03                       # worst FMEP error accepted when choosing SOI (the target is 5 %)
-THERMO_TOL = np.array([0.02, 0.002, 0.002])
+THERMO_TOL = {"timing.injection_start_deg": 0.02, "heat_transfer.multiplier": 0.002,
+              "turbocharger.turbine_flow_factor": 0.002}
 
 
 _SIMPLEX_STEP = {"timing.injection_start_deg": 1.0, "heat_transfer.multiplier": 0.1}   # turbine: 5 %
@@ -137,7 +138,7 @@ def calibrate(eng, keys):
         tpar = thermo_fit(eng, x_th, keys)
         x_new = np.array(list(tpar.values()))
         scale = np.array([x if k == "turbocharger.turbine_flow_factor" else 1.0 for k, x in zip(keys, x_th)])
-        tol = np.array([THERMO_TOL[list(THERMO).index(k)] for k in keys])
+        tol = np.array([THERMO_TOL[k] for k in keys])
         step = np.abs(x_new - x_th) / scale
         x_th = x_new
         eng = eng.replace(tpar)
