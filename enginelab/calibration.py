@@ -14,8 +14,9 @@ Rezeka–Henein friction model to measured FMEP points and reports what the data
 Data (:func:`read_friction_data`): a table with one row per operating point, columns
 ``speed_rpm``, ``load`` (fraction of the rated power) and ``fmep_bar`` (from a Willans line,
 a motoring test, or brake torque with indicated traces), and optionally ``trace``: the path
-of a measured cylinder-pressure trace (any format :func:`enginelab.read_trace` reads, one
-cylinder, absolute pressure) that then replaces the engine model's trace at that point.
+of a measured cylinder-pressure trace (any format :func:`enginelab.read_trace` reads; its
+``pressure`` column, or ``absolute=``, says absolute or gauge where the trace's header does
+not) that then replaces the engine model's trace at that point.
 Points without a trace are simulated with :func:`enginelab.simulate_steady` (the engine
 file needs the thermodynamic tables); because friction moves the fuel and so the
 pressures, the fit is then repeated on re-simulated traces until the values settle.
@@ -58,15 +59,21 @@ class FrictionPoint:
     theta_deg: np.ndarray | None = None
     p_gauge: np.ndarray | None = None  # (n_cyl, n_theta) [Pa]
     simulated: bool = False
+    absolute: bool | None = (
+        None  # the trace's pressures: absolute, gauge (False), or its header says
+    )
 
 
-def read_friction_data(data) -> list[FrictionPoint]:
+def read_friction_data(data, *, absolute=None) -> list[FrictionPoint]:
     """Measured FMEP points from a CSV path, a DataFrame or a list of dicts.
 
     Columns ``speed_rpm`` [rpm], ``load`` [-] (fraction of the rated power), ``fmep_bar``
-    [bar], optional ``name`` and ``trace`` (path of a pressure trace, relative to the CSV). A
-    file is a CSV in any dialect :func:`enginelab.traces.read_table` reads (``;`` and the
-    decimal comma of a spreadsheet's export) or an .xlsx workbook.
+    [bar], optional ``name``, ``trace`` (path of a pressure trace, relative to the CSV) and
+    ``pressure`` (``absolute`` or ``gauge``: how that trace's pressures are referenced, where
+    its header does not say). A file is a CSV in any dialect
+    :func:`enginelab.traces.read_table` reads (``;`` and the decimal comma of a spreadsheet's
+    export) or an .xlsx workbook. ``absolute`` (True / False = gauge) is the reference of every
+    trace whose row has no ``pressure``.
     """
     base = Path(".")
     if isinstance(data, str | Path):
@@ -127,8 +134,25 @@ def read_friction_data(data) -> list[FrictionPoint]:
             if "name" in df.columns
             else f"{vals['load']:.0%} {vals['speed_rpm']:g} rpm"
         )
+        ref = absolute
+        word = row.get("pressure") if "pressure" in df.columns else None
+        if word is not None and not (isinstance(word, float) and math.isnan(word)):
+            word = str(word).strip().lower()
+            if word not in ("absolute", "gauge", ""):
+                raise InputError(
+                    f"friction data row {i + 1}: pressure = {row['pressure']!r}; write absolute "
+                    "or gauge (how the row's trace is referenced), or leave it empty"
+                )
+            ref = {"absolute": True, "gauge": False}.get(word, absolute)
         pts.append(
-            FrictionPoint(vals["speed_rpm"], vals["load"], vals["fmep_bar"] * units.BAR, name, tr)
+            FrictionPoint(
+                vals["speed_rpm"],
+                vals["load"],
+                vals["fmep_bar"] * units.BAR,
+                name,
+                tr,
+                absolute=ref,
+            )
         )
     return pts
 
@@ -164,7 +188,7 @@ def attach_traces(engine, points, *, simulate=True) -> list[FrictionPoint]:
         if pt.trace is not None:
             from .traces import pressure_columns, read_trace
 
-            tr = read_trace(pt.trace, engine=eng)
+            tr = read_trace(pt.trace, engine=eng, absolute=pt.absolute)
             cols = pressure_columns(tr, "gauge")
             th = (
                 tr["theta_deg"].to_numpy()
@@ -476,6 +500,7 @@ def calibrate_friction(
     max_iterations=6,
     tol=1e-3,
     leave_one_out=True,
+    absolute=None,
 ) -> CalibrationResult:
     """Fit friction parameters of an engine file to measured FMEP points.
 
@@ -502,6 +527,9 @@ def calibrate_friction(
     leave_one_out : bool
         Also refit without each fitted point and predict it (needs at least
         len(parameters) + 1 fitted points).
+    absolute : bool, optional
+        The measured traces' pressures are absolute (True) or gauge (False), where neither
+        the trace's header nor the row's ``pressure`` column says (:func:`read_friction_data`).
 
     Returns
     -------
@@ -515,7 +543,7 @@ def calibrate_friction(
         )
     if len(set(keys)) != len(keys):
         raise InputError(f"calibrate_friction: parameters {keys} name one twice")
-    points = thesis_points() if data is None else read_friction_data(data)
+    points = thesis_points() if data is None else read_friction_data(data, absolute=absolute)
     x0 = np.array([parameter_start(eng0, k) for k in keys])
     bd = {k: parameter_bounds(eng0, k, bounds) for k in keys}
     lo = np.array([bd[k][0] for k in keys])
@@ -655,8 +683,8 @@ def build_cli(p):
     """Arguments of ``enginelab calibrate DATA --engine E -o NEW.toml`` (registered in cli.py)."""
     p.add_argument(
         "data",
-        help="CSV or .xlsx of measured points: speed_rpm, load (fraction), fmep_bar[, name, trace]; "
-        "',' ';' or tab, decimal point or comma",
+        help="CSV or .xlsx of measured points: speed_rpm, load (fraction), fmep_bar[, name, trace, "
+        "pressure (absolute|gauge: the trace's)]; ',' ';' or tab, decimal point or comma",
     )
     p.add_argument(
         "--engine", default="man-5l16-24", help="start engine: bundled name or TOML path"
@@ -680,6 +708,13 @@ def build_cli(p):
     p.add_argument(
         "--fit-on", action="append", help="name of a point to fit on (others are predicted)"
     )
+    ref = p.add_mutually_exclusive_group()
+    ref.add_argument(
+        "--absolute",
+        action="store_true",
+        help="the traces' pressures are absolute (where neither a header nor a 'pressure' column says)",
+    )
+    ref.add_argument("--gauge", action="store_true", help="the traces' pressures are gauge")
 
     def run(args):
         bounds = {}
@@ -699,6 +734,7 @@ def build_cli(p):
             parameters=args.parameters or ["friction.scale"],
             bounds=bounds or None,
             fit_on=args.fit_on,
+            absolute=True if args.absolute else (False if args.gauge else None),
         )
         out = res.write(args.output)
         print(res.summary())

@@ -83,11 +83,34 @@ def subcommand(name, help):
 
 
 # ----------------------------------------------------------------------------- engines
-@subcommand("engines", "list the bundled engines")
+@subcommand("engines", "list the bundled engines; --template writes an engine file to fill in")
 def _build_engines(p):
+    p.add_argument(
+        "--template",
+        metavar="NEW.toml",
+        help="write a commented friction-only engine file (what the post-processor needs) to "
+        "fill in with your engine's values; never overwrites a file",
+    )
+
     def run(args):
         from .engine import Engine
 
+        if args.template:
+            from ._paths import ENGINE_TEMPLATE
+
+            out = Path(args.template)
+            if out.suffix.lower() != ".toml":
+                raise InputError(f"--template {out}: give a .toml file name, e.g. my_engine.toml")
+            if out.exists():
+                raise InputError(f"--template {out}: the file exists; give a new name")
+            if not out.parent.is_dir():
+                raise InputError(f"--template {out}: no folder {out.parent}; create it first")
+            out.write_text(ENGINE_TEMPLATE.read_text(encoding="utf-8"), encoding="utf-8")
+            print(
+                f"wrote {out}: a friction-only engine file holding the MAN 5L16/24's values; "
+                f"replace them with your engine's, then: enginelab friction TRACE --engine {out}"
+            )
+            return 0
         names = Engine.available()
         if not names:
             print("no bundled engines found in data/engines/")
@@ -105,6 +128,7 @@ def _build_engines(p):
             except InputError as exc:
                 desc = f"(cannot be loaded: {exc})"
             print(f"{name:<{w}}  {desc}")
+        print("your own engine: enginelab engines --template my_engine.toml (a file to fill in)")
         return 0
 
     return run

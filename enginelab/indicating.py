@@ -362,6 +362,15 @@ T_IVC_DEFAULT = 330.0  # [K] trapped-gas temperature at IVC when none is given (
 # cooler, ~310-320 K, warmed by the walls and residual gas; Heywood 1988 sec. 6.4): only sets the
 # temperature scale of gamma(T): CA50 of the model trace moves by 0.15 degCA per 30 K
 
+#: Heat-release window [degCA, own angle] of an engine file without a [timing] table (a
+#: friction-only file): IVC 30 degCA after BDC and EVO 50 degCA before BDC, the usual timing of a
+#: turbocharged four-stroke diesel (Woodyard, Pounder's Marine Diesel Engines, 9th ed., ch. 1;
+#: Heywood 1988 sec. 6.1) and the estimates of the bundled MAN 5L16/24. CA10/50/90 are read
+#: between the cumulative release's minimum and maximum, so they move little with the window as
+#: long as it holds the combustion.
+TYPICAL_IVC_DEG = -150.0
+TYPICAL_EVO_DEG = 130.0
+
 
 def combustion_analysis(
     theta_own_deg, p_abs, engine, *, T_ivc=T_IVC_DEFAULT, ivc_deg=None, evo_deg=None
@@ -383,7 +392,8 @@ def combustion_analysis(
     p_abs : array_like, shape (n,)
         Absolute (pegged) cylinder pressure. [Pa]
     engine : enginelab.Engine
-        Geometry; IVC and EVO from its ``timing`` table unless given.
+        Geometry; IVC and EVO from its ``timing`` table unless given (a file without one:
+        :data:`TYPICAL_IVC_DEG`, :data:`TYPICAL_EVO_DEG`).
     T_ivc : float
         Trapped-gas temperature at IVC. [K]
     ivc_deg, evo_deg : float, optional
@@ -412,9 +422,13 @@ def combustion_analysis(
     o = np.argsort(own)
     own, p = own[o], p[o]
     step = float(np.median(np.diff(own)))
-    t = engine.timing
-    ivc = ((ivc_deg if ivc_deg is not None else t.ivc_deg) + 360.0) % 720.0 - 360.0
-    evo = ((evo_deg if evo_deg is not None else t.evo_deg) + 360.0) % 720.0 - 360.0
+    t = getattr(engine, "timing", None)
+    if ivc_deg is None:
+        ivc_deg = t.ivc_deg if t is not None else TYPICAL_IVC_DEG
+    if evo_deg is None:
+        evo_deg = t.evo_deg if t is not None else TYPICAL_EVO_DEG
+    ivc = (ivc_deg + 360.0) % 720.0 - 360.0
+    evo = (evo_deg + 360.0) % 720.0 - 360.0
     V = _volume(own, engine)
     dV = np.gradient(V, np.deg2rad(step))
     dp = np.gradient(p, np.deg2rad(step))  # [Pa/rad], central differences

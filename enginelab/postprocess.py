@@ -816,6 +816,13 @@ def analyze_trace(
             combustion = combustion_analysis(th - offsets[0], pa3[0].mean(axis=0), engine)
         except InputError as exc:
             notes.append(f"no combustion analysis: {exc}")
+        if combustion is not None and not hasattr(engine, "timing"):
+            from .indicating import TYPICAL_EVO_DEG, TYPICAL_IVC_DEG
+
+            notes.append(
+                f"heat release on {TYPICAL_IVC_DEG:g}..{TYPICAL_EVO_DEG:g} degCA, a typical "
+                "IVC..EVO: the engine file has no [timing] table (add one to use the engine's own)"
+            )
     if combustion is not None:
         c = combustion
         rows += [

@@ -176,3 +176,37 @@ def test_cli_calibrate_writes_a_new_file(tmp_path, capsys):
     assert "PREDICTED" in text and "friction.scale" in text
     assert el.Engine.load(out).friction.scale == pytest.approx(ENG.friction.scale, rel=5e-3)
     assert cli.main(["calibrate", str(data), "-o", ENG.source]) == 2  # never the bundled file
+
+
+def test_measured_traces_without_a_reference_in_their_header(tmp_path, capsys):
+    """A trace whose header does not say absolute or gauge (an indicating system's 'P_Zyl1' in
+    'bar') is referenced by the row's `pressure` column or by absolute= / --absolute, as
+    `enginelab friction --absolute` does; without either the message names the way."""
+    from enginelab import cli
+
+    sample = el._paths.TRACES_DIR / "sample_1200rpm_100pct.csv"
+    raw = pd.read_csv(sample, comment="#")
+    plain = tmp_path / "p.csv"
+    raw.rename(columns={"p_cyl1_abs [bar]": "P_Zyl1 [bar]"}).to_csv(plain, index=False)
+    labelled = tmp_path / "labelled.csv"
+    raw.to_csv(labelled, index=False)
+    data = tmp_path / "fmep.csv"
+    data.write_text("name,speed_rpm,load,fmep_bar,trace\nA,1200,1.0,2.7,labelled.csv\n")
+    want = calibrate_friction(ENG, data, leave_one_out=False).values["friction.scale"]
+    data.write_text("name,speed_rpm,load,fmep_bar,trace\nA,1200,1.0,2.7,p.csv\n")
+    with pytest.raises(InputError, match="absolute or gauge"):
+        calibrate_friction(ENG, data, leave_one_out=False)
+    got = calibrate_friction(ENG, data, leave_one_out=False, absolute=True)
+    assert got.values["friction.scale"] == want
+    data.write_text("name,speed_rpm,load,fmep_bar,trace,pressure\nA,1200,1.0,2.7,p.csv,absolute\n")
+    assert calibrate_friction(ENG, data, leave_one_out=False).values["friction.scale"] == want
+    # read as gauge, the same numbers are 1.013 bar higher: the ring and bearing terms see more
+    data.write_text("name,speed_rpm,load,fmep_bar,trace,pressure\nA,1200,1.0,2.7,p.csv,gauge\n")
+    assert calibrate_friction(ENG, data, leave_one_out=False).values["friction.scale"] < want
+    data.write_text("name,speed_rpm,load,fmep_bar,trace,pressure\nA,1200,1.0,2.7,p.csv,abs\n")
+    with pytest.raises(InputError, match="write absolute or gauge"):
+        read_friction_data(data)
+    data.write_text("name,speed_rpm,load,fmep_bar,trace\nA,1200,1.0,2.7,p.csv\n")
+    out = tmp_path / "cal.toml"
+    assert cli.main(["calibrate", str(data), "-o", str(out), "--absolute"]) == 0
+    assert el.Engine.load(out).friction.scale == pytest.approx(want, rel=1e-5)

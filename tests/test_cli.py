@@ -638,3 +638,22 @@ def test_steady_load_as_a_percentage(capsys):
     ]
     rc, _, err = run(["steady", "--load", "half"], capsys)
     assert rc == 2 and "'half' is not a load" in err
+
+
+def test_engines_template_writes_a_file_to_fill_in(tmp_path, capsys):
+    """`enginelab engines --template NEW.toml`: a friction-only engine file that loads and runs
+    the post-processor; an existing file is never overwritten, a non-.toml name is refused."""
+    new = tmp_path / "my_engine.toml"
+    rc, out, err = run(["engines", "--template", new], capsys)
+    assert rc == 0 and f"wrote {new}" in out
+    assert el.Engine.load(new).name.startswith("MY ENGINE")
+    before = sha(new)
+    rc, out, err = run(["friction", SAMPLE_CSV, "--engine", new, "-o", tmp_path / "o"], capsys)
+    assert rc == 0 and "no [timing] table" in out
+    rc, out, err = run(["engines", "--template", new], capsys)
+    _assert_one_line_error(rc, err, ["exists", "new name"])
+    assert sha(new) == before
+    rc, out, err = run(["engines", "--template", tmp_path / "my_engine.txt"], capsys)
+    _assert_one_line_error(rc, err, [".toml"])
+    rc, out, err = run(["engines"], capsys)
+    assert "--template" in out

@@ -673,3 +673,58 @@ def test_log_pv_axes_of_the_combustion_figure_have_plain_labels(result):
             assert all("10^" not in s and "$" not in s for s in labels)
     finally:
         plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- an engine of your own
+def test_the_template_holds_the_bundled_engines_values():
+    """`enginelab engines --template` says its values are the MAN 5L16/24's: every key it has
+    (but the name and the two friction keys it sets for a file without engine-model tables)
+    is the bundled file's value, and it has none of the engine model's tables."""
+    import tomllib
+
+    from enginelab.engine import ENGINE_MODEL_SECTIONS
+
+    tpl = tomllib.loads(el._paths.ENGINE_TEMPLATE.read_text(encoding="utf-8"))
+    with open(ENGINE.source, "rb") as f:
+        own = tomllib.load(f)
+    assert not set(tpl) & set(ENGINE_MODEL_SECTIONS)
+    differ = []
+    for sec, table in tpl.items():
+        for key, val in table.items():
+            ref = own[sec][key]
+            ref = ref["value"] if isinstance(ref, dict) else ref
+            if val != ref:
+                differ.append(f"{sec}.{key}")
+    assert sorted(differ) == [
+        "engine.name",
+        "friction.ring_temperature_reading",
+        "friction.scale",
+    ]
+
+
+def test_a_friction_only_engine_file_analyses_a_trace():
+    """The template has no [timing]: the heat release runs on the typical IVC..EVO window
+    (-150..130 degCA, which are the bundled engine's own IVC 570 and EVO 130), and the output
+    says so. The figures equal the bundled file's analysis with the same friction settings, so
+    leaving the engine model's tables out changes nothing else."""
+    from enginelab.indicating import TYPICAL_EVO_DEG, TYPICAL_IVC_DEG
+
+    assert (TYPICAL_IVC_DEG + 720.0, TYPICAL_EVO_DEG) == (
+        ENGINE.timing.ivc_deg,
+        ENGINE.timing.evo_deg,
+    )
+    mine = el.Engine.load(el._paths.ENGINE_TEMPLATE)
+    assert not hasattr(mine, "timing")
+    got = analyze_trace(SAMPLE_CSV, engine=mine, speed_rpm=1200)
+    same = ENGINE.replace(
+        {
+            "friction.ring_temperature_reading": "fixed",
+            "friction.scale": 1.0,
+            "engine.name": mine.name,
+        }
+    )
+    ref = analyze_trace(SAMPLE_CSV, engine=same, speed_rpm=1200)
+    pd.testing.assert_series_equal(got.summary["value"], ref.summary["value"])
+    assert "heat release on -150..130 degCA" in got.info["notes"]
+    assert "heat release on" not in ref.info["notes"]
+    assert {"ca10", "ca50", "ca90", "q_net"} <= set(got.summary.index)
