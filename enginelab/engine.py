@@ -414,6 +414,11 @@ class Engine:
                 f"calculation; see data/engines/man_5l16_24.toml for their keys"
             )
 
+    def require_model(self) -> None:
+        """Raise EngineDataError unless the file has every table the engine model needs
+        (:data:`ENGINE_MODEL_SECTIONS`): a friction-only file is told so before any run."""
+        self.require(*ENGINE_MODEL_SECTIONS)
+
     @property
     def name(self) -> str:
         return self.engine.name

@@ -45,7 +45,7 @@ from . import friction as _fr
 from . import gas as _gas
 from . import turbo as _tc
 from .crankshaft import Load
-from .engine import ENGINE_MODEL_SECTIONS, Engine
+from .engine import Engine
 from .engine_kernels import (
     CYCLE_FIELDS,
     HEAD,
@@ -165,7 +165,7 @@ class _Model:
     """Packed arrays of an engine for the kernels (built once per engine)."""
 
     def __init__(self, engine: Engine, step_deg: float = 0.5):
-        engine.require(*ENGINE_MODEL_SECTIONS)
+        engine.require_model()
         _cyl._check_timing(engine)
         self.engine = engine
         nc = engine.engine.cylinders
@@ -426,6 +426,7 @@ def max_load_fraction(engine, speed_rpm=None) -> float:
     speed of the rating as well. [-]
     """
     engine = Engine.load(engine)
+    engine.require_model()
     top = engine.governor.fuel_limit_factor - RACK_MARGIN
     if speed_rpm is not None:
         top = min(
@@ -846,6 +847,7 @@ def _simulate_steady_at_step(
 ):
     """:func:`simulate_steady` at one integration step [deg]."""
     engine = Engine.load(engine)
+    engine.require_model()
     step_deg = float(step_deg)
     load = _validate_load(engine, load, speed_rpm)
     if speed_rpm is None:
@@ -1136,6 +1138,7 @@ def simulate(
     TransientResult
     """
     engine = Engine.load(engine)
+    engine.require_model()
     if not isinstance(scenario, Scenario):
         raise InputError("simulate needs a Scenario (enginelab.engine_model.Scenario)")
     _check_run_options("simulate", step_deg, start)

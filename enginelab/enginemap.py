@@ -298,6 +298,7 @@ def engine_map(
         Passed to ``simulate_steady``.
     """
     engine = Engine.load(engine)
+    engine.require_model()
     loads = _axis(loads, "0.25:1.1:0.05", "loads")
     speeds = _axis(speeds, "700:1300:25", "speeds")
     if loads.size == 0 or speeds.size == 0:

@@ -259,6 +259,7 @@ def run_study(
     if name not in STUDY_NAMES:
         raise InputError(f"unknown study {name!r}; choose one of {', '.join(STUDY_NAMES)}")
     engine = Engine.load(engine)
+    engine.require_model()
     t_wall = time.perf_counter()
     res = StudyResult(engine)
     trans = [n for n in ("50-75", "75-100", "50-100") if name in (n, "all")]

@@ -455,6 +455,7 @@ def sweep(
     from tqdm.auto import tqdm
 
     engine = Engine.load(engine)
+    engine.require_model()
     cases = _cases_frame(cases)
     if chain_length is not None and (int(chain_length) != chain_length or chain_length < 1):
         raise InputError(f"chain_length must be a whole number >= 1 or None, got {chain_length!r}")

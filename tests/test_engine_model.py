@@ -289,6 +289,31 @@ def test_friction_only_engine_file_gets_a_clear_message(tmp_path):
         el.simulate_steady(eng, load=1.0)
 
 
+def test_every_model_entry_names_the_tables_a_friction_only_file_lacks():
+    """The template of `enginelab engines --template` has none of the engine model's tables:
+    each entry point says which are missing before it runs. simulate_steady, the map and the
+    sweep used to stop on 'Engine' object has no attribute 'governor' (the load check)."""
+    import pandas as pd
+
+    from enginelab.engine_model import Scenario, max_load_fraction
+
+    mine = el.Engine.load(el._paths.ENGINE_TEMPLATE)
+    want = r"missing table\(s\) \[timing\], .*\[governor\]"
+    runs = [
+        lambda: el.simulate_steady(mine, load=0.5, speed_rpm=1000.0),
+        lambda: el.simulate(
+            mine, Scenario(Load.power(250e3, 1000.0), [(0.0, 1000.0)], 1.0, "a second")
+        ),
+        lambda: el.engine_map(mine, [0.5], [1000.0]),
+        lambda: el.sweep(mine, pd.DataFrame({"load": [0.5], "speed_rpm": [1000.0]})),
+        lambda: el.run_study("steady", engine=mine),
+        lambda: max_load_fraction(mine),
+    ]
+    for run in runs:
+        with pytest.raises(EngineDataError, match=want):
+            run()
+
+
 # ------------------------------------------------------------------ the two friction paths agree
 def test_post_processing_the_models_trace_gives_the_models_friction(rated, engine, tmp_path):
     """analyze_trace on the model's own pressure traces = the friction integrated in the time loop."""
