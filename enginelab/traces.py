@@ -316,6 +316,18 @@ def _key(name):
     return "".join(toks), toks
 
 
+#: Names and units of a time axis (a record without the encoder's angle), refused with the way to
+#: the crank angle (:func:`_columns`).
+_TIME_NAMES = ("t", "time", "zeit", "timestamp", "times", "ts")
+_TIME_UNITS = ("s", "ms", "us", "µs", "sec", "msec")
+
+
+def _is_time_column(name, unit):
+    return _key(name)[0] in _TIME_NAMES or (
+        unit.strip().lower() in _TIME_UNITS and _key(name)[0] not in VOCABULARY["angle"]
+    )
+
+
 def _classify(col, unit_row_cell=""):
     """A header -> (role or None, name, unit, extra). Roles: angle, pressure, intake, cycle, speed."""
     name, unit = _split_header(col)
@@ -791,6 +803,14 @@ def _columns(raw, lay, option_ref, cylinder, engine):
             cols = ", ".join(f"'{c}'" for c in roles[role])
             raise TraceError(f"{path}: row {hrow}: several {role} columns ({cols}); keep one")
     found = ", ".join(f"'{c}'" for c in lay.header if c)
+    timed = [c for c in ignored if _is_time_column(*info[c][:2])]
+    if not roles["angle"] and timed:
+        raise TraceError(
+            f"{path}: row {hrow}: '{timed[0]}' is a time, not a crank angle; friction and IMEP "
+            "need the angle: at a constant speed n [rpm] it is 6 n t [degCA, t in s] from a "
+            "firing-TDC mark; add it as a column 'crank_angle_deg', or export the record "
+            "against the encoder's angle"
+        )
     if not roles["angle"]:
         raise TraceError(
             f"{path}: row {hrow}: no crank-angle column among {found}; accepted {_accepted('angle')}"

@@ -67,6 +67,23 @@ BAD = [
         ["row 3", "no crank-angle column"],
     ),
     (
+        # a record against time (no encoder): the message gives the way to the angle
+        "time-axis-not-angle",
+        ["Time [ms]", "p_cyl1 [bar]"],
+        [[f"{float(r[0]) / 7.2:.5f}", r[1]] for r in good_rows()],
+        dict(absolute=True),
+        ".csv",
+        ["row 3", "'Time [ms]' is a time, not a crank angle", "6 n t", "crank_angle_deg"],
+    ),
+    (
+        "time-axis-german",
+        ["Zeit [s]", "p_cyl1 [bar]"],
+        [[f"{float(r[0]) / 7200:.7f}", r[1]] for r in good_rows()],
+        dict(absolute=True),
+        ".csv",
+        ["'Zeit [s]' is a time"],
+    ),
+    (
         "missing-pressure-column",
         ["theta_deg", "temperature [K]"],
         good_rows(),
