@@ -59,9 +59,8 @@ class FrictionPoint:
     theta_deg: np.ndarray | None = None
     p_gauge: np.ndarray | None = None  # (n_cyl, n_theta) [Pa]
     simulated: bool = False
-    absolute: bool | None = (
-        None  # the trace's pressures: absolute, gauge (False), or its header says
-    )
+    # the trace's pressures: absolute (True), gauge (False), or None: its header says
+    absolute: bool | None = None
 
 
 def read_friction_data(data, *, absolute=None) -> list[FrictionPoint]:
