@@ -274,7 +274,9 @@ def _build_friction(p):
         print(f"trace:       {args.trace}")
         print(f"engine:      {fr.engine.name} ({fr.engine.source})")
         print(f"read as:     {trace.attrs.get('reader', '?')}")
-        print(f"speed:       {fr.speed_rpm:g} rpm, {trace.attrs.get('speed_used', '?')}")
+        used = trace.attrs.get("speed_used", "?")
+        used = used.replace("given", "given (--speed)", 1) if used.startswith("given") else used
+        print(f"speed:       {fr.speed_rpm:g} rpm, {used}")
         print(
             f"crank angle: input {trace.attrs.get('input_angle_convention', '?')}; output "
             f"{trace.attrs.get('angle_convention', '?')}"

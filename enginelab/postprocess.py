@@ -659,14 +659,14 @@ def analyze_trace(
     file_src = trace.attrs.get("speed_source") or "the trace's speed_rpm column"
     if speed_rpm is not None:
         speeds = np.full(n_cyc, float(speed_rpm))
-        speed_source = "given (--speed)"
+        speed_source = "given"  # the CLI says "(--speed)", a panel "(slider)"
         if file_speeds is not None:
             fmean = float(file_speeds.mean())
             if abs(fmean - speed_rpm) > 0.005 * speed_rpm:
                 speed_source += f"; {file_src} says {fmean:g} rpm, not used"
                 notes.append(
                     f"the given speed {speed_rpm:g} rpm is used; {file_src} says {fmean:g} rpm "
-                    f"(drop --speed to use it)"
+                    f"(give no speed to use it)"
                 )
             else:
                 speed_source += f"; {file_src} agrees ({fmean:g} rpm)"

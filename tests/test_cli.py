@@ -657,3 +657,16 @@ def test_engines_template_writes_a_file_to_fill_in(tmp_path, capsys):
     _assert_one_line_error(rc, err, [".toml"])
     rc, out, err = run(["engines"], capsys)
     assert "--template" in out
+
+
+def test_the_speed_line_names_where_the_speed_came_from(tmp_path, capsys):
+    """The library says 'given'; the command line names its option, the file's column is
+    compared with it and left unused when it differs."""
+    rc, out, err = run(["friction", SAMPLE_CSV, "--speed", 1190, "-o", tmp_path / "o"], capsys)
+    assert rc == 0
+    assert (
+        "speed:       1190 rpm, given (--speed); the file's 'speed_rpm' column says 1200 rpm, not used"
+        in out
+    )
+    rc, out, err = run(["friction", SAMPLE_CSV, "-o", tmp_path / "p"], capsys)
+    assert "speed:       1200 rpm, from the file's 'speed_rpm' column" in out

@@ -310,6 +310,12 @@ def test_trace_panel_uses_the_files_own_speed_column(tmp_path):
     assert not p.controls["speed_rpm"].disabled
     assert p.result.speed_rpm == pytest.approx(1200.0)
     assert p.result.fmep != pytest.approx(at_900.fmep, rel=1e-3)
+    # the readout names the slider, not the command line's --speed
+    assert (
+        "rpm (the slider; the file's 'speed_rpm' column says 900 rpm, not used)"
+        in p.readout.value.replace("&#x27;", "'")
+    )
+    assert "--speed" not in p.readout.value
 
 
 # ------------------------------------------------------------------------------ the notebooks' reference outputs
