@@ -38,7 +38,7 @@ import pandas as pd
 from . import friction as _fr
 from . import units
 from .engine import Engine
-from .errors import InputError
+from .errors import EngineDataError, InputError
 
 #: Default bounds of parameters that have no ``range`` in the engine file.
 DEFAULT_BOUNDS = {"friction.scale": (0.2, 5.0)}
@@ -209,6 +209,14 @@ def attach_traces(engine, points, *, simulate=True) -> list[FrictionPoint]:
             )
     if todo:
         from .engine_model import simulate_steady
+
+        try:
+            eng.require_model()
+        except EngineDataError as exc:
+            raise EngineDataError(
+                f"friction point {todo[0].name} has no trace, so the engine model would simulate "
+                f"it: {exc}; or give every point a 'trace' column (a measured pressure trace)"
+            ) from None
 
         prev = None
         for pt in sorted(todo, key=lambda p: -p.load):

@@ -210,3 +210,19 @@ def test_measured_traces_without_a_reference_in_their_header(tmp_path, capsys):
     out = tmp_path / "cal.toml"
     assert cli.main(["calibrate", str(data), "-o", str(out), "--absolute"]) == 0
     assert el.Engine.load(out).friction.scale == pytest.approx(want, rel=1e-5)
+
+
+def test_a_point_without_a_trace_on_a_friction_only_file_says_why(tmp_path):
+    """With an engine file that has no engine-model tables, a point without a trace cannot be
+    simulated: the message names the point and the way out, before anything runs."""
+    from enginelab.errors import EngineDataError
+
+    sample = el._paths.TRACES_DIR / "sample_1200rpm_100pct.csv"
+    pd.read_csv(sample, comment="#").to_csv(tmp_path / "t.csv", index=False)
+    data = tmp_path / "fmep.csv"
+    data.write_text("name,speed_rpm,load,fmep_bar,trace\nA,1200,1.0,2.7,t.csv\nB,1000,0.5,2.0,\n")
+    mine = el.Engine.load(el._paths.ENGINE_TEMPLATE)
+    with pytest.raises(EngineDataError, match=r"friction point B has no trace.*missing table"):
+        calibrate_friction(mine, data, leave_one_out=False)
+    data.write_text("name,speed_rpm,load,fmep_bar,trace\nA,1200,1.0,2.7,t.csv\n")
+    assert calibrate_friction(mine, data, leave_one_out=False).on_bound == []
