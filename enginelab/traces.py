@@ -816,8 +816,17 @@ def _columns(raw, lay, option_ref, cylinder, engine):
             f"{path}: row {hrow}: no crank-angle column among {found}; accepted {_accepted('angle')}"
         )
     if not roles["pressure"]:
+        # a DAQ channel named by its input ('AI 1 (bar)'): its unit is a pressure's, its name not
+        unnamed = [c for c in ignored if _pressure_unit(info[c][1])[0] is not None]
+        hint = (
+            f"; if '{unnamed[0]}' is a cylinder pressure, rename it in the header, e.g. "
+            f"'p_cyl1 [{info[unnamed[0]][1]}]'"
+            if unnamed
+            else ""
+        )
         raise TraceError(
-            f"{path}: row {hrow}: no pressure column among {found}; accepted {_accepted('pressure')}"
+            f"{path}: row {hrow}: no pressure column among {found}{hint}; accepted "
+            f"{_accepted('pressure')}"
         )
     angle_col = roles["angle"][0]
     aunit = info[angle_col][1].lower().strip()

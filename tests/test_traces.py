@@ -84,6 +84,15 @@ BAD = [
         ["'Zeit [s]' is a time"],
     ),
     (
+        # a DAQ channel named by its input: the message says how to name it
+        "pressure-channel-named-by-its-input",
+        ["theta_deg", "AI 1 (bar)"],
+        good_rows(),
+        dict(absolute=True),
+        ".csv",
+        ["row 3", "no pressure column", "if 'AI 1 (bar)' is a cylinder pressure", "'p_cyl1 [bar]'"],
+    ),
+    (
         "missing-pressure-column",
         ["theta_deg", "temperature [K]"],
         good_rows(),
