@@ -469,6 +469,26 @@ def test_semicolon_decimal_comma(tmp_path):
     np.testing.assert_allclose(tr["p_abs_cyl1"], np.round(p, 4) * units.BAR, rtol=1e-12)
 
 
+@pytest.mark.parametrize(
+    "angle, pressure",
+    [
+        ("Crank Angle Degree", "Brennraumdruck Zyl. 1 [bar]"),
+        ("Degrees", "Indizierdruck Zyl 1 [bar]"),
+        ("Grad KW", "Druck Zyl. 1 [bar]"),
+    ],
+)
+def test_more_export_names(tmp_path, angle, pressure):
+    """Names seen in German test-bed exports and English DAQ exports read as the plain file."""
+    th = np.arange(0.0, 720.0, 1.0)
+    p = pressure_bar(th)
+    path = tmp_path / "names.csv"
+    path.write_text(
+        f"{angle},{pressure}\n" + "\n".join(f"{t:g},{q:.4f}" for t, q in zip(th, p)) + "\n"
+    )
+    tr = read_trace(path, absolute=True)
+    np.testing.assert_allclose(tr["p_abs_cyl1"], np.round(p, 4) * units.BAR, rtol=1e-12)
+
+
 def test_single_cylinder_expands_to_five_phase_shifted():
     tr = read_trace(SAMPLE_CSV, engine=ENGINE)
     assert [f"p_abs_cyl{k}" for k in range(1, 6)] == [
