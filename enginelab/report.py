@@ -139,6 +139,19 @@ def correlation_table(study) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("case")
 
 
+#: Rows of the report's correlation table: :func:`correlation_table` column -> (label, format).
+CORRELATION_ROWS = {
+    "speed_rpm": ("speed [rpm]", ".0f"),
+    "p_max_bar": ("p_max [bar]", ".1f"),
+    "mean_piston_speed_m_s": ("mean piston speed [m/s]", ".2f"),
+    "thesis_fmep_bar": ("FMEP, thesis [bar]", ".2f"),
+    "enginelab_fmep_bar": ("FMEP, enginelab (Rezeka-Henein) [bar]", ".3f"),
+    "chen_flynn_1965_bar": ("FMEP, Chen & Flynn 1965 [bar]", ".3f"),
+    "millington_hartles_1968_bar": ("FMEP, Millington & Hartles 1968 [bar]", ".3f"),
+    "winterbone_tennant_1981_bar": ("FMEP, Winterbone & Tennant 1981 [bar]", ".3f"),
+}
+
+
 def shares(res) -> pd.Series:
     """Component shares of the FMEP [-] of a steady result."""
     v = pd.Series({n: res[f"fmep_{n}_bar"] for n in _fr.COMPONENTS})
@@ -579,11 +592,12 @@ def summary_markdown(study) -> str:
         ]
         lines += [
             "",
-            "## FMEP against the correlations (thesis fig. 64) [bar]",
+            "## FMEP against the correlations (thesis fig. 64)",
             "",
-            correlation_table(study).round(3).to_markdown()
-            if _has_tabulate()
-            else correlation_table(study).round(3).to_string(),
+            _er.points_markdown(
+                {case: row for case, row in correlation_table(study).iterrows()},
+                CORRELATION_ROWS,
+            ),
             "",
         ]
     rated = next((r for r in study.steady.values() if abs(r.load - 1.0) < 1e-9), None)
@@ -624,12 +638,3 @@ def summary_markdown(study) -> str:
         ]
     lines.append(f"Wall time of this study: {study.wall_time_s:.1f} s.")
     return "\n".join(lines) + "\n"
-
-
-def _has_tabulate():
-    try:
-        import tabulate  # noqa: F401
-
-        return True
-    except ImportError:
-        return False

@@ -282,3 +282,17 @@ def test_an_unusable_report_folder_is_a_one_line_input_error(study, tmp_path):
         with report.ReportFigures(f / "sub") as figures:
             figures.add(study)  # what run_study's on_result does after the first point
     assert f.read_text() == "not a folder"
+
+
+def test_the_report_gives_the_correlations_as_a_markdown_table(study):
+    """summary.md's correlation section is a table of the correlation_table's numbers, not
+    pandas' fixed-width text (written without the optional tabulate, it was a paragraph)."""
+    text = report.summary_markdown(study)
+    section = text.split("## FMEP against the correlations (thesis fig. 64)\n\n", 1)[1]
+    rows = section.split("\n\n", 1)[0].splitlines()
+    table = report.correlation_table(study)
+    assert rows[0] == "| quantity | " + " | ".join(table.index) + " |"
+    assert len(rows) == 2 + len(report.CORRELATION_ROWS)
+    cf = next(r for r in rows if r.startswith("| FMEP, Chen & Flynn 1965 [bar] |"))
+    cells = [c.strip() for c in cf.strip("|").split("|")]
+    assert cells[1:] == [f"{v:.3f}" for v in table["chen_flynn_1965_bar"]]
