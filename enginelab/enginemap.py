@@ -140,6 +140,18 @@ class EngineMap:
             cs = ax.contourf(N, L, Z, levels=levels, cmap=cmap)
             ax.contour(N, L, Z, levels=cs.levels, colors="k", linewidths=0.3, alpha=0.4)
             ax.figure.colorbar(cs, ax=ax, label=f"{title} [{unit}]")
+        elif Z.count():
+            # too few converged points to contour (a small or a one-line grid): each point in
+            # the colour of its value, with the value beside it
+            ok = ~np.ma.getmaskarray(Z)
+            sc = ax.scatter(
+                N[ok], L[ok], c=Z[ok], cmap=cmap, s=60, edgecolors="k", zorder=3, clip_on=False
+            )
+            for x, y, v in zip(N[ok], L[ok], Z[ok]):
+                ax.annotate(
+                    f"{v:.4g}", (x, y), xytext=(6, 4), textcoords="offset points", fontsize=7
+                )
+            ax.figure.colorbar(sc, ax=ax, label=f"{title} [{unit}]")
         # surge line: cycle-mean surge margin = 0 over the converged points
         S = np.ma.masked_invalid(self.grid("surge_margin"))
         if S.count() >= 4 and S.min() < 0 < S.max():
@@ -201,6 +213,7 @@ class EngineMap:
                     mk,
                     ls="none",
                     label=lab,
+                    clip_on=False,  # a refused corner point is drawn whole
                     **style,
                 )
         if self.speeds.max() > self.speeds.min():

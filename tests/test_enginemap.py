@@ -129,3 +129,22 @@ def test_operating_line_is_the_maps_own_engine(small):
     x, y = line.get_data()
     # at 100 % load the line sits at this engine's 1000 rpm (the bundled file says 1200 rpm)
     np.testing.assert_allclose(np.interp(100.0, y, x), 1000.0)
+
+
+def test_a_grid_too_small_to_contour_shows_its_points_and_values(small):
+    """Three converged points (1200 rpm; 800 rpm is held by the rack) cannot be contoured: the
+    panel draws each in the colour of its value, labelled with it (it was an empty frame), and
+    the refused ones whole."""
+    from matplotlib.collections import PathCollection
+
+    p = small.points
+    ok = p[p["status"] == CONVERGED]
+    assert len(ok) == 3
+    ax = small.plot("bsfc_g_kWh")
+    (dots,) = [c for c in ax.collections if isinstance(c, PathCollection)]
+    got = sorted(zip(*dots.get_offsets().T, dots.get_array()))
+    want = sorted(zip(ok["speed_rpm"], ok["load"] * 100, ok["bsfc_g_kWh"]))
+    np.testing.assert_allclose(got, want)
+    assert sorted(t.get_text() for t in ax.texts) == sorted(f"{v:.4g}" for v in ok["bsfc_g_kWh"])
+    refused = [ln for ln in ax.get_lines() if ln.get_label().startswith("refused")]
+    assert refused and not any(ln.get_clip_on() for ln in refused)
