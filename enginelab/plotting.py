@@ -24,7 +24,8 @@ COMPONENT_STYLE = {k: (COMPONENT_LABELS[k][0], c) for k, c in _COLORS.items()}
 
 
 def plot_friction(result, cycle=None):
-    """Three panels: cylinder-1 pressure, cylinder-1 friction components, engine friction components.
+    """Three panels: cylinder-1 pressure, cylinder-1 friction components, engine friction components
+    (two for a single-cylinder engine, whose engine is its cylinder).
 
     Parameters
     ----------
@@ -51,17 +52,23 @@ def plot_friction(result, cycle=None):
     else:
         title_cycle = ""
     th = np.asarray(comp.index, dtype=float)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True)
+    single = result.engine.engine.cylinders == 1
+    panels = (
+        [(1, "cylinder 1")]
+        if single
+        else [(1, "cylinder 1"), ("engine", "engine (sum of cylinders)")]
+    )
+    n = 1 + len(panels)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 10.0 * n / 3.0), sharex=True)
     # fixed margins: constrained_layout cost ~0.3 s of each figure (labels fit at this size)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.06, top=0.96, hspace=0.18)
+    fig.subplots_adjust(
+        left=0.1, right=0.98, bottom=0.18 / n, top=1.0 - 0.12 / n, hspace=0.18 * 3 / n
+    )
     ax = axes[0]
     ax.plot(trace["theta_deg"], trace["p_abs_cyl1"] / units.BAR, color="k", lw=1.2)
     ax.set_ylabel("cylinder-1 pressure (absolute) [bar]")
     ax.set_title(f"{result.engine.name} at {result.speed_rpm:g} rpm{title_cycle}")
-    for ax, who, label in (
-        (axes[1], 1, "cylinder 1"),
-        (axes[2], "engine", "engine (sum of cylinders)"),
-    ):
+    for ax, (who, label) in zip(axes[1:], panels):
         block = comp[who]
         for c, (name, color) in COMPONENT_STYLE.items():
             ax.plot(th, block[c], color=color, lw=1.6 if c == "total" else 1.0, label=name)
@@ -69,11 +76,11 @@ def plot_friction(result, cycle=None):
         ax.grid(alpha=0.3)
     axes[0].grid(alpha=0.3)
     axes[1].legend(ncol=4, fontsize=8, loc="upper right")
-    axes[2].set_xlabel("crank angle of cylinder 1 [°CA] (0 = firing TDC of cylinder 1)")
-    axes[2].set_xlim(0, 720)
-    axes[2].set_xticks(np.arange(0, 721, 90))
+    axes[-1].set_xlabel("crank angle of cylinder 1 [°CA] (0 = firing TDC of cylinder 1)")
+    axes[-1].set_xlim(0, 720)
+    axes[-1].set_xticks(np.arange(0, 721, 90))
     fmep = result.fmep / units.BAR
-    axes[2].set_title(
+    axes[-1].set_title(
         f"FMEP {fmep:.3f} bar, IMEP {result.imep / units.BAR:.2f} bar, "
         f"mechanical efficiency {100 * result.mechanical_efficiency:.1f} %",
         fontsize=10,

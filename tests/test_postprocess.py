@@ -728,3 +728,22 @@ def test_a_friction_only_engine_file_analyses_a_trace():
     assert "heat release on -150..130 degCA" in got.info["notes"]
     assert "heat release on" not in ref.info["notes"]
     assert {"ca10", "ca50", "ca90", "q_net"} <= set(got.summary.index)
+
+
+def test_a_single_cylinder_engine_gets_no_second_copy_of_its_cylinder(tmp_path):
+    """A one-cylinder research engine: the engine panel would repeat the cylinder's, so the
+    figure has the pressure and one torque panel, with the FMEP title and the angle axis."""
+    import matplotlib.pyplot as plt
+
+    one = el.Engine.load(el._paths.ENGINE_TEMPLATE).replace(
+        {"engine.cylinders": 1, "engine.firing_order": [1]}
+    )
+    fr = analyze_trace(SAMPLE_CSV, engine=one, speed_rpm=1200)
+    fig = fr.plot()
+    try:
+        axes = fig.get_axes()
+        assert len(axes) == 2
+        assert "cylinder 1 [N m]" in axes[1].get_ylabel()
+        assert axes[1].get_title().startswith("FMEP") and "[°CA]" in axes[1].get_xlabel()
+    finally:
+        plt.close(fig)
