@@ -112,6 +112,17 @@ def slider(description, value, lo, hi, step, *, fmt=None, integer=False, log=Fal
     return cls(**opts)
 
 
+def speed_slider(engine, lo_frac, hi_frac, value=None):
+    """The engine-speed slider [rpm] of a panel, from lo_frac to hi_frac of the engine's rated
+    speed in 10 rpm steps, at the rated speed unless ``value`` is given: a range written in rpm
+    would clamp another engine's rated speed to the bundled one's (ipywidgets clamps silently).
+    """
+    rated = float(engine.engine.rated_speed_rpm)
+    lo = 10.0 * round(rated * lo_frac / 10.0)
+    hi = 10.0 * round(rated * hi_frac / 10.0)
+    return slider("engine speed n [rpm]", rated if value is None else value, lo, hi, 10, fmt=".0f")
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9.]+", "_", text).strip("_").lower()
 
@@ -589,14 +600,7 @@ class FrictionPanel(Panel):
         }
         super().__init__(
             {
-                "speed_rpm": slider(
-                    "engine speed n [rpm]",
-                    float(e.engine.rated_speed_rpm),
-                    400,
-                    1500,
-                    10,
-                    fmt=".0f",
-                ),
+                "speed_rpm": speed_slider(e, 1 / 3, 5 / 4),  # 400-1500 rpm for the MAN
                 "oil_grade": widgets.Dropdown(
                     options=oils.available(),
                     value=e.oil.grade,
@@ -780,14 +784,7 @@ class CorrelationPanel(Panel):
         names = list(self.steady)
         super().__init__(
             {
-                "speed_rpm": slider(
-                    "engine speed n [rpm]",
-                    float(self.engine.engine.rated_speed_rpm),
-                    600,
-                    1400,
-                    10,
-                    fmt=".0f",
-                ),
+                "speed_rpm": speed_slider(self.engine, 1 / 2, 7 / 6),  # 600-1400 rpm, MAN
                 "point": widgets.Dropdown(
                     options=[
                         (
@@ -954,14 +951,7 @@ class TraceFilePanel(Panel):
         self._drawn_path = None
         super().__init__(
             {
-                "speed_rpm": slider(
-                    "engine speed n [rpm]",
-                    float(self.engine.engine.rated_speed_rpm),
-                    300,
-                    1500,
-                    10,
-                    fmt=".0f",
-                ),
+                "speed_rpm": speed_slider(self.engine, 1 / 4, 5 / 4),  # 300-1500 rpm, MAN
                 "reference": widgets.Dropdown(
                     options=[("absolute", "absolute"), ("gauge", "gauge")],
                     value="absolute",
@@ -1163,7 +1153,7 @@ class EngineCyclePanel(_SteadyPoints, Panel):
                 "load_pct": slider(
                     "load [% of rated power]", load0, 30, min(105.0, top), 5, fmt=".0f"
                 ),
-                "speed_rpm": slider("engine speed n [rpm]", speed0, 700, 1300, 10, fmt=".0f"),
+                "speed_rpm": speed_slider(self.engine, 7 / 12, 13 / 12, speed0),  # 700-1300, MAN
             },
             export_dir=export_dir,
         )

@@ -579,3 +579,29 @@ def test_map_panel_bad_arguments_in_one_line(small_map):
     with pytest.raises(InputError, match="unknown map quantity 'bsfc'") as err:
         W.MapPanel(small_map, quantity="bsfc")
     assert "\n" not in str(err.value)
+
+
+def test_speed_sliders_follow_the_engines_rated_speed(tmp_path):
+    """A 3600 rpm engine of your own: the trace and friction panels' speed sliders span its
+    speeds and start at its rated speed (a range written in rpm for the MAN had clamped it to
+    1500 rpm without a word); the MAN's ranges are the ones the notebooks were written with."""
+    import enginelab as el
+
+    mine = el.Engine.load(el._paths.ENGINE_TEMPLATE).replace(
+        {"engine.rated_speed_rpm": 3600.0, "friction.n_ref_rpm": 3600.0}
+    )
+    p = W.TraceFilePanel(mine, workdir=tmp_path, export_dir=tmp_path)
+    c = p.controls["speed_rpm"]
+    assert (c.min, c.value, c.max) == (900.0, 3600.0, 4500.0)
+    assert p.error is None and p.result.speed_rpm == 3600.0
+    f = W.FrictionPanel(mine, export_dir=tmp_path)
+    assert f.controls["speed_rpm"].value == 3600.0 and f.result.speed_rpm == 3600.0
+    man = el.Engine.load("man-5l16-24")
+    ranges = [
+        (w.controls["speed_rpm"].min, w.controls["speed_rpm"].max)
+        for w in (
+            W.TraceFilePanel(man, workdir=tmp_path, export_dir=tmp_path),
+            W.FrictionPanel(man, export_dir=tmp_path),
+        )
+    ]
+    assert ranges == [(300.0, 1500.0), (400.0, 1500.0)]
