@@ -943,6 +943,7 @@ class TraceFilePanel(Panel):
 
     def __init__(self, engine="man-5l16-24", workdir=None, export_dir=None):
         from .engine import Engine
+        from .traces import CSV_SUFFIXES, EXCEL_SUFFIXES
 
         self.engine = Engine.load(engine)
         base = Path(export_dir) if export_dir is not None else Path.cwd() / "exports"
@@ -968,7 +969,8 @@ class TraceFilePanel(Panel):
                     style={"description_width": "initial"},
                 ),
                 "upload": widgets.FileUpload(
-                    accept=".csv,.txt,.xlsx",
+                    # every suffix read_trace reads (.dat and .asc of indicating systems too)
+                    accept=",".join(sorted(CSV_SUFFIXES | EXCEL_SUFFIXES)),
                     multiple=False,
                     description="trace file (CSV/xlsx)",
                     layout=widgets.Layout(width="240px"),
