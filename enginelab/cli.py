@@ -274,9 +274,7 @@ def _build_friction(p):
         print(f"trace:       {args.trace}")
         print(f"engine:      {fr.engine.name} ({fr.engine.source})")
         print(f"read as:     {trace.attrs.get('reader', '?')}")
-        used = trace.attrs.get("speed_used", "?")
-        used = used.replace("given", "given (--speed)", 1) if used.startswith("given") else used
-        print(f"speed:       {fr.speed_rpm:g} rpm, {used}")
+        print(f"speed:       {fr.speed_rpm:g} rpm, {fr.speed_used('given (--speed)')}")
         print(
             f"crank angle: input {trace.attrs.get('input_angle_convention', '?')}; output "
             f"{trace.attrs.get('angle_convention', '?')}"

@@ -121,6 +121,13 @@ class FrictionResult:
         return "\n".join(lines)
 
     # ---------------------------------------------------------------- plot
+    def speed_used(self, given="given"):
+        """Where the analysed speed came from (the file's column, or given, and whether the file
+        agrees); a given speed named the way its caller gave it: ``"given (--speed)"`` on the
+        command line, ``"the slider"`` in a panel."""
+        used = self.trace.attrs.get("speed_used", "?")
+        return given + used[len("given") :] if used.startswith("given") else used
+
     def plot(self, cycle=None):
         """Component torques vs crank angle (cylinder 1 and the engine) and the cylinder-1 pressure.
 
@@ -659,7 +666,7 @@ def analyze_trace(
     file_src = trace.attrs.get("speed_source") or "the trace's speed_rpm column"
     if speed_rpm is not None:
         speeds = np.full(n_cyc, float(speed_rpm))
-        speed_source = "given"  # the CLI says "(--speed)", a panel "(slider)"
+        speed_source = "given"  # named by the caller: FrictionResult.speed_used
         if file_speeds is not None:
             fmean = float(file_speeds.mean())
             if abs(fmean - speed_rpm) > 0.005 * speed_rpm:

@@ -916,12 +916,6 @@ class CorrelationPanel(Panel):
 
 
 # ============================================================================ 07 your own data
-def _speed_used(fr) -> str:
-    """Where the analysed speed came from, in the panel's words (the slider, not --speed)."""
-    used = fr.trace.attrs["speed_used"]
-    return used.replace("given", "the slider", 1) if used.startswith("given") else used
-
-
 class TraceFilePanel(Panel):
     """Load a pressure-trace file (CSV/Excel), analyse its friction, plot (notebook 07).
 
@@ -1005,7 +999,7 @@ class TraceFilePanel(Panel):
     def describe(self, fr) -> str:
         return f"<div>{html.escape(Path(self.path).name)}</div>" + _table(
             [
-                ("engine speed", f"{fr.speed_rpm:.0f}", f"rpm ({_speed_used(fr)})"),
+                ("engine speed", f"{fr.speed_rpm:.0f}", f"rpm ({fr.speed_used('the slider')})"),
                 ("IMEP (net)", f"{_bar(fr.imep):.2f}", "bar"),
                 ("FMEP", f"{_bar(fr.fmep):.3f}", "bar"),
                 ("BMEP", f"{_bar(fr.bmep):.2f}", "bar"),
