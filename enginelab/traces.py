@@ -332,8 +332,9 @@ _TIME_UNITS = ("s", "ms", "us", "µs", "sec", "msec")
 
 
 def _is_time_column(name, unit):
-    return _key(name)[0] in _TIME_NAMES or (
-        unit.strip().lower() in _TIME_UNITS and _key(name)[0] not in VOCABULARY["angle"]
+    key = _key(name)[0]
+    return key in _TIME_NAMES or (
+        unit.strip().lower() in _TIME_UNITS and key not in VOCABULARY["angle"]
     )
 
 
@@ -812,15 +813,15 @@ def _columns(raw, lay, option_ref, cylinder, engine):
             cols = ", ".join(f"'{c}'" for c in roles[role])
             raise TraceError(f"{path}: row {hrow}: several {role} columns ({cols}); keep one")
     found = ", ".join(f"'{c}'" for c in lay.header if c)
-    timed = [c for c in ignored if _is_time_column(*info[c][:2])]
-    if not roles["angle"] and timed:
-        raise TraceError(
-            f"{path}: row {hrow}: '{timed[0]}' is a time, not a crank angle; friction and IMEP "
-            "need the angle: at a constant speed n [rpm] it is 6 n t [degCA, t in s] from a "
-            "firing-TDC mark; add it as a column 'crank_angle_deg', or export the record "
-            "against the encoder's angle"
-        )
     if not roles["angle"]:
+        timed = [c for c in ignored if _is_time_column(*info[c][:2])]
+        if timed:
+            raise TraceError(
+                f"{path}: row {hrow}: '{timed[0]}' is a time, not a crank angle; friction and "
+                "IMEP need the angle: at a constant speed n [rpm] it is 6 n t [degCA, t in s] "
+                "from a firing-TDC mark; add it as a column 'crank_angle_deg', or export the "
+                "record against the encoder's angle"
+            )
         raise TraceError(
             f"{path}: row {hrow}: no crank-angle column among {found}; accepted {_accepted('angle')}"
         )
