@@ -767,6 +767,8 @@ def simulate_steady(
     _check_run_options(
         "simulate_steady", step_deg, start, max_cycles=max_cycles, tol=tol, window=window
     )
+    engine = Engine.load(engine)  # once for every step tried
+    engine.require_model()
     if step_deg is not None:
         steps = [step_deg]
     else:
@@ -846,8 +848,6 @@ def _simulate_steady_at_step(
     engine, load, speed_rpm, step_deg, max_cycles, tol, window, start, progress, accelerate
 ):
     """:func:`simulate_steady` at one integration step [deg]."""
-    engine = Engine.load(engine)
-    engine.require_model()
     step_deg = float(step_deg)
     load = _validate_load(engine, load, speed_rpm)
     if speed_rpm is None:
