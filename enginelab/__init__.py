@@ -64,6 +64,7 @@ _LAZY = {
     "simulate_steady": "engine_model",
     "simulate": "engine_model",
     "run_study": "studies",
+    "load_change": "studies",
     "calibrate_friction": "calibration",
     "sweep": "sweeps",
     "engine_map": "enginemap",

@@ -20,6 +20,7 @@ tested for that without a new test. The commands::
     enginelab friction TRACE --engine NAME|PATH --speed RPM [--absolute|--gauge] [-o OUT.xlsx|OUT_DIR]
     enginelab steady [--load 1.0] [--speed RPM] [--engine NAME|PATH] [-o OUT_DIR]
     enginelab study steady|50-75|75-100|50-100|all [-o results/]
+    enginelab transient --from LOAD --to LOAD [--speed RPM] [--speed-to RPM] [-o OUT_DIR]
     enginelab map [--loads 0.25:1.1:0.05] [--speeds 700:1300:25] [--executor processes] [-o results/]
 
 Exit status: 0 on success; 2 with ONE line on stderr for every bad input
@@ -140,6 +141,13 @@ def _engine_arg(p):
         "-e",
         default="man-5l16-24",
         help="bundled engine name (see 'enginelab engines') or path to a .toml file [default: man-5l16-24]",
+    )
+
+
+def _also_write_arg(p, what):
+    """``-o/--output OUT_DIR`` of a command that prints its result and may also write ``what``."""
+    p.add_argument(
+        "-o", "--output", default=None, metavar="OUT_DIR", help=f"also write {what} here"
     )
 
 
@@ -591,15 +599,24 @@ def _trace_reading_args(p):
 
 
 # ----------------------------------------------------------------------------- steady
-def _load_fraction(text):
-    """``--load``: a fraction of the rated power (0.75), or a percentage (75%, 75 %)."""
-    t = str(text).strip()
-    try:
-        return float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a load; give a fraction of the rated power (0.75) or a percentage (75%)"
-        ) from None
+def _fraction_or_percent(what, of, example):
+    """An argparse type for a fraction (``example``) or a percentage (``50%``, ``50 %``)."""
+
+    def parse(text):
+        t = str(text).strip()
+        try:
+            return float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not a {what}; give a fraction {of} ({example}) or a percentage "
+                f"({100 * float(example):g}%)"
+            ) from None
+
+    return parse
+
+
+#: ``--load``, ``--from``, ``--to``: a fraction of the rated power (0.75), or a percentage (75%).
+_load_fraction = _fraction_or_percent("load", "of the rated power", "0.75")
 
 
 @subcommand("steady", "run the engine model to a converged steady state and print its summary")
@@ -630,13 +647,7 @@ def _build_steady(p):
         "periodic state or its energy error exceeds engine_model.STEP_ENERGY_TOL of the fuel "
         "energy (a step given here is kept, with a warning above that)",
     )
-    p.add_argument(
-        "-o",
-        "--output",
-        default=None,
-        metavar="OUT_DIR",
-        help="also write the per-degCA table, the per-cycle table and the summary as CSV here",
-    )
+    _also_write_arg(p, "the per-degCA table, the per-cycle table and the summary as CSV")
     p.add_argument("--progress", action="store_true", help="show a progress bar over cycles")
 
     def run(args):
@@ -831,6 +842,180 @@ def _study_extras(res, args) -> list:
 
         link_in_summary(args.output, links)
         lines.append("")
+    return lines
+
+
+# ----------------------------------------------------------------------------- transient
+#: ``--band``: a fraction of the set-point (0.01), or a percentage (1%).
+_band = _fraction_or_percent("band", "of the set-point", "0.01")
+
+
+@subcommand(
+    "transient",
+    "a load step of your own, up or down (load acceptance, load rejection): speed drop, "
+    "recovery time against the class rules, per-cycle table and figure",
+)
+def _build_transient(p):
+    from .studies import transient_case
+
+    ref = transient_case("50-75")  # the defaults are those of the thesis' load steps
+    _engine_arg(p)
+    for flag, dest, text in (
+        (
+            "--from",
+            "load_before",
+            "load before the step: a fraction of the rated power (0.5) or a percentage (50%%)",
+        ),
+        ("--to", "load_after", "load after the step (0 = the load thrown off)"),
+    ):
+        p.add_argument(
+            flag, dest=dest, type=_load_fraction, required=True, metavar="LOAD", help=text
+        )
+    p.add_argument(
+        "--speed",
+        "-n",
+        type=float,
+        default=None,
+        metavar="RPM",
+        help="speed before the step, held by the governor after it too (a generator set) "
+        "unless --speed-to [default: the engine file's operating line at --from]",
+    )
+    p.add_argument(
+        "--speed-to",
+        type=float,
+        default=None,
+        metavar="RPM",
+        help="governor set-point after the step [default: --speed if given, else the "
+        "operating line at --to, as in the thesis' studies]",
+    )
+    seconds = (
+        ("--at", ref["t_step_s"], f"time of the step [s] [default {ref['t_step_s']:g}]"),
+        (
+            "--ramp",
+            None,
+            "time the set-point takes to move to --speed-to [s] [default "
+            f"{ref['setpoint_ramp_s']:g} where the speed changes, as in the thesis' studies]",
+        ),
+        (
+            "--duration",
+            ref["t_end_s"],
+            "longest simulated time [s]; the run ends earlier once the speed has settled "
+            f"[default {ref['t_end_s']:g}]",
+        ),
+        (
+            "--hold",
+            ref["settle_margin_s"],
+            "time the speed must stay inside the band to count as recovered [s] "
+            f"[default {ref['settle_margin_s']:g}]",
+        ),
+    )
+    for flag, default, text in seconds:
+        p.add_argument(flag, type=float, default=default, metavar="S", help=text)
+    p.add_argument(
+        "--band",
+        type=_band,
+        default=ref["settle_band"],
+        help="recovery band around the set-point, fraction or %% [default "
+        f"{100 * ref['settle_band']:g}%%, as in the thesis' studies]",
+    )
+    for gain, unit in (("kp", "-"), ("ki", "1/s")):
+        p.add_argument(
+            f"--{gain}",
+            type=float,
+            default=None,
+            help=f"governor gain {gain} instead of the engine file's [{unit}]",
+        )
+    _also_write_arg(p, "the per-cycle table, the summary (CSV) and the figure (PNG)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    def run(args):
+        from .studies import load_change
+
+        r = load_change(
+            args.engine,
+            args.load_before,
+            args.load_after,
+            speed_rpm=args.speed,
+            speed_after_rpm=args.speed_to,
+            t_step_s=args.at,
+            setpoint_ramp_s=args.ramp,
+            duration_s=args.duration,
+            settle_band=args.band,
+            settle_margin_s=args.hold,
+            kp=args.kp,
+            ki=args.ki,
+            progress=not args.no_progress,
+        )
+        for line in _load_change_lines(r):
+            print(line)
+        if args.output:
+            from .atomic import staged_folder
+
+            out = Path(args.output)
+            tag = (
+                f"transient_{round(100 * r.case['load_before'])}_"
+                f"{round(100 * r.case['load_after'])}pct"
+            )
+            with staged_folder(out) as tmp:
+                r.transient.cycle.to_csv(tmp / f"{tag}_cycles.csv")
+                r.summary.to_csv(tmp / f"{tag}_summary.csv")
+                _save_figure(r.plot(), tmp / f"{tag}.png")
+            print(f"wrote:   {out}/{tag}_{{cycles,summary}}.csv, {tag}.png")
+        return 0
+
+    return run
+
+
+def _load_change_lines(r) -> list:
+    """The printed account of a :class:`~enginelab.studies.LoadChange`."""
+    eng, case, tr, lim = r.start.engine, r.case, r.transient, r.limits
+    rated_kw = eng.engine.rated_power / 1e3
+    a, b = case["load_before"], case["load_after"]
+    n0, n1 = r.metrics.speed_before_rpm, r.metrics.speed_setpoint_after_rpm
+    moving = abs(n1 - n0) > 1e-9
+    set_point = (
+        f"set-point {n0:.2f} -> {n1:.2f} rpm over {case['setpoint_ramp_s']:g} s"
+        if moving
+        else f"set-point held at {n0:.2f} rpm"
+    )
+    c = tr.cycle
+    ended = "settled" if r.metrics.settled else "not settled by the end"
+    lines = [
+        f"engine:  {eng.name} ({eng.source})",
+        f"step:    {a:.0%} ({a * rated_kw:.0f} kW) -> {b:.0%} ({b * rated_kw:.0f} kW) at "
+        f"t = {case['t_step_s']:g} s, from {n0:.2f} rpm; {set_point}",
+        f"ran:     {len(c)} cycles to t = {c['time_s'].iloc[-1]:.2f} s ({ended}) in "
+        f"{r.wall_time_s:.1f} s wall, steady start included; governor kp {eng.governor.kp:g}, "
+        f"ki {eng.governor.ki:g} 1/s",
+        "",
+    ]
+    summary = r.summary
+    w = max(map(len, summary.index))
+    for q, row in summary.iterrows():
+        v = row["value"]
+        if v != v:
+            txt = "not settled"
+        elif row["unit"] == "-":
+            txt = f"{v:.0f}" if float(v).is_integer() else f"{v:.3f}"
+        else:
+            txt = f"{v:.2f}"
+        verdict = "" if row["within"] is None else ("within" if row["within"] else "OUTSIDE")
+        rule = f"class rule {row['limit']}: {verdict}" if row["limit"] else ""
+        lines.append(f"  {q:<{w}}  {txt:>11}  {row['unit']:<4} {rule}".rstrip())
+    step = abs(b - a)
+    notes = []
+    if step > lim["standard_step"] + 0.005:
+        notes.append(
+            f"this step is {100 * step:.0f} % of full load, larger than the about "
+            f"{100 * lim['standard_step']:.0f} % steps the class rules are written for"
+        )
+    if moving:
+        notes.append(
+            "the set-point moves, while the class rules hold the speed: the drop and rise are "
+            "measured from the speed before the step"
+        )
+    if notes:
+        lines += ["", "note:    " + "; ".join(notes) + " (IACS UR M3.2, ISO 8528-5)"]
     return lines
 
 

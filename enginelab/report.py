@@ -30,7 +30,7 @@ from ._xlsx import write_xlsx
 from .atomic import atomic_write
 from .errors import InputError
 from .kinematics import mean_piston_speed
-from .studies import thesis_targets
+from .studies import load_acceptance_limits, thesis_targets
 from .units import BAR, KW
 
 # short labels of the components (the one table: friction.COMPONENT_LABELS)
@@ -39,6 +39,8 @@ COMPONENT_LABELS = {k: _fr.COMPONENT_LABELS[k][0] for k in _fr.COMPONENTS}
 # What the thesis reports (NTUA 2007, chapter 7), held against enginelab's results: read from
 # data/studies/thesis_targets.toml (the one place of these numbers).
 THESIS = thesis_targets()
+# the class rules of a load step (data/studies/load_acceptance.toml)
+LIMITS = load_acceptance_limits()
 
 
 # ------------------------------------------------------------------ atomic writes
@@ -225,12 +227,18 @@ def comparison_table(study) -> pd.DataFrame:
     for n, mm in m.items():
         add(
             f"dynamic speed drop {n}",
-            "<= 10 % (class rule)",
+            f"<= {100 * LIMITS['speed_drop_max']:g} % (class rule)",
             mm.dynamic_speed_drop_pct,
             "%",
             how="none",
         )
-        add(f"recovery to +-1 % {n}", "<= 5 s (class rule)", mm.recovery_time_s, "s", how="none")
+        add(
+            f"recovery to +-{100 * LIMITS['recovery_band']:g} % {n}",
+            f"<= {LIMITS['recovery_time_max_s']:g} s (class rule)",
+            mm.recovery_time_s,
+            "s",
+            how="none",
+        )
     return pd.DataFrame(rows)
 
 
@@ -631,9 +639,12 @@ def summary_markdown(study) -> str:
             )
         lines += [
             "",
-            "Class-rule limits (MAN L16/24 project guide, ISO 8528-5): dynamic speed drop <= 10 %, "
-            "back within +-1 % in <= 5 s, for standard steps of about a third of full load; the 50->100 % "
-            "step is larger than that and is reported, not tuned for.",
+            "Class-rule limits (IACS UR M3.2, ISO 8528-5, MAN L16/24 project guide; "
+            "`data/studies/load_acceptance.toml`): dynamic speed drop <= "
+            f"{100 * LIMITS['speed_drop_max']:g} %, back within +-{100 * LIMITS['recovery_band']:g} % "
+            f"in <= {LIMITS['recovery_time_max_s']:g} s, for standard steps of about "
+            f"{100 * LIMITS['standard_step']:.0f} % of full load; the 50->100 % step is larger than "
+            "that and is reported, not tuned for.",
             "",
         ]
     lines.append(f"Wall time of this study: {study.wall_time_s:.1f} s.")

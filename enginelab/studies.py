@@ -71,6 +71,29 @@ def transient_case(name: str) -> dict:
     return {k: value(v, f"{path}: {k}") for k, v in raw.items()}
 
 
+_LIMIT_KEYS = (
+    "speed_drop_max",
+    "speed_rise_max",
+    "recovery_band",
+    "recovery_time_max_s",
+    "standard_step",
+)
+
+
+def load_acceptance_limits() -> dict:
+    """The class-rule limits of a load step (``data/studies/load_acceptance.toml``).
+
+    ``speed_drop_max`` and ``speed_rise_max`` (fractions of the speed before the step),
+    ``recovery_band`` (fraction of the final set-point), ``recovery_time_max_s`` [s] and
+    ``standard_step`` (fraction of full load the rules are written for); IACS UR M3.2,
+    ISO 8528-5.
+    """
+    path = STUDIES_DIR / "load_acceptance.toml"
+    raw = read_toml(path)
+    check_keys(raw, _LIMIT_KEYS, path, "the file")
+    return {k: value(v, f"{path}: {k}") for k, v in raw.items()}
+
+
 def thesis_targets() -> dict:
     """What the thesis reports for its study cases (``data/studies/thesis_targets.toml``).
 
@@ -121,6 +144,8 @@ class TransientMetrics:
     settled: bool
     limiter_cycles: int  # cycles with the charge-air limiter holding the rack
     min_surge_margin: float
+    max_speed_rpm: float  # highest cycle speed after the step
+    dynamic_speed_rise_pct: float  # (n_max - n_before) / n_before x 100 (a load decrease's)
 
 
 @dataclass
@@ -221,6 +246,8 @@ def transient_metrics(tr: TransientResult, case: dict) -> TransientMetrics:
         settled=bool(settled),
         limiter_cycles=int(c["limiter_active"].sum()),
         min_surge_margin=float(c["surge_margin_min"].min()),
+        max_speed_rpm=float(after["speed_rpm"].max()),
+        dynamic_speed_rise_pct=float((after["speed_rpm"].max() - n_before) / n_before * 100.0),
     )
 
 
@@ -280,11 +307,9 @@ def run_study(
         case = transient_case(n)
         before = res.steady[case["from_case"]]
         sc = transient_scenario(engine, case, before, cases[case["to_case"]])
-        tr = simulate(
-            engine, sc, start=before, progress=progress, stop=_settle_stop(case), record="none"
+        res.transients[n], res.metrics[n] = run_load_step(
+            engine, before, sc, case, progress=progress
         )
-        res.transients[n] = tr
-        res.metrics[n] = transient_metrics(tr, case)
         if on_result is not None:
             on_result(StudyResult(engine, dict(res.steady), dict(res.transients)))
     res.wall_time_s = time.perf_counter() - t_wall
@@ -370,7 +395,7 @@ def load_step_response(
     ki=None,
     duration_s=8.0,
     t_step_s=0.5,
-    settle_band=0.01,
+    settle_band=None,
     settle_margin_s=1.0,
 ):
     """A sudden load increase at constant speed set-point and the governor's answer (notebook 05).
@@ -398,8 +423,9 @@ def load_step_response(
         Simulated time. [s]
     t_step_s : float
         Time of the step. [s]
-    settle_band : float
-        Recovery band, relative to the set-point. [-]
+    settle_band : float, optional
+        Recovery band, relative to the set-point [-]; default the class rule's
+        (:func:`load_acceptance_limits`).
     settle_margin_s : float
         Time the speed must stay inside the band to count as recovered. [s]
 
@@ -411,6 +437,8 @@ def load_step_response(
     """
     from .errors import SimulationError
 
+    if settle_band is None:
+        settle_band = load_acceptance_limits()["recovery_band"]
     step = float(step)
     if not (math.isfinite(step) and step > 0):
         raise InputError(
@@ -435,23 +463,293 @@ def load_step_response(
         duration_s=duration_s,
         name=f"+{100 * step:.0f} % from {100 * start.load:.0f} %",
     )
+    case = {
+        "t_step_s": t_step_s,
+        "setpoint_ramp_s": 0.0,
+        "settle_band": settle_band,
+        "settle_margin_s": settle_margin_s,
+    }
     try:
-        tr = simulate(eng, scenario, start=start, progress=False, record="none")
+        tr, metrics = run_load_step(eng, start, scenario, case, until_settled=False)
     except SimulationError as err:
         raise InputError(
             f"the load step of {100 * step:.0f} % did not run: {err}; try a smaller step "
             "or other gains"
         ) from None
-    case = {"t_step_s": t_step_s, "settle_band": settle_band, "settle_margin_s": settle_margin_s}
     return {
         "transient": tr,
-        "metrics": transient_metrics(tr, case),
+        "metrics": metrics,
         "step": step,
         "kp": eng.governor.kp,
         "ki": eng.governor.ki,
         "load_before": start.load,
         "load_after": start.load + step,
     }
+
+
+@dataclass
+class LoadChange:
+    """A load change from a converged steady point and the governor's answer (:func:`load_change`).
+
+    Attributes
+    ----------
+    transient : TransientResult
+        The run: its ``cycle`` table has one row per engine cycle.
+    metrics : TransientMetrics
+        Speed drop and rise, recovery time, limiter cycles, surge margin.
+    start : SteadyResult
+        The steady point before the step.
+    case : dict
+        ``t_step_s``, ``setpoint_ramp_s``, ``settle_band``, ``settle_margin_s``, ``t_end_s``
+        as run, and ``load_before``, ``load_after`` [-].
+    limits : dict
+        The class-rule limits (:func:`load_acceptance_limits`).
+    wall_time_s : float
+        Wall time of the steady start and the run. [s]
+    """
+
+    transient: TransientResult
+    metrics: TransientMetrics
+    start: SteadyResult
+    case: dict
+    limits: dict
+    wall_time_s: float = 0.0
+
+    @property
+    def summary(self):
+        """The load-acceptance figures beside their class-rule limits, one row per quantity.
+
+        Columns ``value``, ``unit``, ``limit`` (text) and ``within`` (True/False, or None where no
+        rule applies: the drop of a load decrease, the rise of an increase).
+        """
+        import pandas as pd
+
+        m, lim, case = self.metrics, self.limits, self.case
+        up = case["load_after"] > case["load_before"]
+        drop_lim, rise_lim = 100 * lim["speed_drop_max"], 100 * lim["speed_rise_max"]
+        rows = [
+            ("speed before the step", m.speed_before_rpm, "rpm", "", None),
+            ("set-point after the step", m.speed_setpoint_after_rpm, "rpm", "", None),
+            ("lowest speed after the step", m.min_speed_rpm, "rpm", "", None),
+            (
+                "dynamic speed drop",
+                m.dynamic_speed_drop_pct,
+                "%",
+                f"<= {drop_lim:g} %" if up else "",
+                (m.dynamic_speed_drop_pct <= drop_lim) if up else None,
+            ),
+            ("highest speed after the step", m.max_speed_rpm, "rpm", "", None),
+            (
+                "dynamic speed rise",
+                m.dynamic_speed_rise_pct,
+                "%",
+                "" if up else f"<= {rise_lim:g} %",
+                None if up else (m.dynamic_speed_rise_pct <= rise_lim),
+            ),
+        ]
+        if case["settle_band"] == lim["recovery_band"]:
+            t_max = lim["recovery_time_max_s"]
+            within = m.settled and m.recovery_time_s <= t_max
+            rows.append(
+                (
+                    f"recovery into +-{100 * case['settle_band']:g} %",
+                    m.recovery_time_s if m.settled else float("nan"),
+                    "s",
+                    f"<= {t_max:g} s",
+                    within,
+                )
+            )
+        else:
+            rows.append(
+                (
+                    f"recovery into +-{100 * case['settle_band']:g} %",
+                    m.recovery_time_s if m.settled else float("nan"),
+                    "s",
+                    "",
+                    None,
+                )
+            )
+        rows += [
+            ("cycles on the charge-air limiter", m.limiter_cycles, "-", "", None),
+            ("lowest compressor surge margin", m.min_surge_margin, "-", "", None),
+        ]
+        return pd.DataFrame(
+            rows, columns=["quantity", "value", "unit", "limit", "within"]
+        ).set_index("quantity")
+
+    def plot(self):
+        """Speed and set-point, fuel, charge air and FMEP per cycle against time (one figure)."""
+        c = self.transient.cycle
+        fig = self.transient.plot()
+        ax = fig.axes[0]
+        ax.plot(c["time_s"], c["speed_setpoint_rpm"], "k--", lw=1.0, label="set-point")
+        ax.axvline(self.case["t_step_s"], color="0.6", lw=0.8)
+        ax.legend(loc="best", fontsize=8)
+        fig.suptitle(f"Load change {self.transient.scenario.name}", fontsize=10)
+        fig.tight_layout()
+        return fig
+
+
+def load_change(
+    engine,
+    load_before,
+    load_after,
+    *,
+    speed_rpm=None,
+    speed_after_rpm=None,
+    t_step_s=None,
+    setpoint_ramp_s=None,
+    duration_s=None,
+    settle_band=None,
+    settle_margin_s=None,
+    kp=None,
+    ki=None,
+    progress=False,
+) -> LoadChange:
+    """Any load step, up or down, from a converged steady point: a load-acceptance run.
+
+    The engine runs to a steady state at ``load_before`` and ``speed_rpm``
+    (:func:`enginelab.simulate_steady`); at ``t_step_s`` the load torque steps to
+    ``load_after`` x rated power at ``speed_after_rpm``, the governor's set-point ramps there
+    over ``setpoint_ramp_s`` (:meth:`enginelab.engine_model.Scenario.load_step`), and
+    :func:`enginelab.simulate` runs the free crankshaft with the engine's PI governor until the
+    speed has stayed inside +-``settle_band`` of the set-point for ``settle_margin_s`` (or
+    to ``duration_s``). The thesis' studies are three such runs (:func:`run_study`).
+
+    Parameters
+    ----------
+    engine : Engine or str
+    load_before, load_after : float
+        Load before and after the step, fractions of the rated power. [-]
+    speed_rpm : float, optional
+        Speed before the step [rpm]; default the engine's operating line at ``load_before``.
+    speed_after_rpm : float, optional
+        Set-point after the step [rpm]; default ``speed_rpm`` if given (a constant-speed
+        generator test), else the operating line at ``load_after``.
+    t_step_s, setpoint_ramp_s, duration_s, settle_band, settle_margin_s : float, optional
+        Time of the step [s], the set-point ramp [s] (0 where the speed does not change), the
+        longest run [s], the recovery band [-] and how long the speed must stay inside it [s];
+        defaults those of the thesis' load steps (``data/studies/transient_*.toml``).
+    kp, ki : float, optional
+        Governor gains instead of the engine file's [-], [1/s].
+    progress : bool
+        tqdm progress bars (steady start, then the run's cycles).
+
+    Returns
+    -------
+    LoadChange
+    """
+    from .errors import SimulationError
+
+    t_wall = time.perf_counter()
+    engine = Engine.load(engine)
+    engine.require_model()
+    ref = transient_case("50-75")
+
+    def number(name, v, default, low, high=math.inf, closed_low=True):
+        v = default if v is None else v
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} = {v!r} is not a number") from None
+        ok = math.isfinite(v) and (v >= low if closed_low else v > low) and v <= high
+        if not ok:
+            bound = ">=" if closed_low else ">"
+            raise InputError(
+                f"{name} = {v:g} is out of range; give {bound} {low:g}"
+                + ("" if high == math.inf else f" and <= {high:g}")
+            )
+        return v
+
+    load_before = number("load before the step", load_before, None, 0.0)
+    load_after = number("load after the step", load_after, None, 0.0)
+    if abs(load_after - load_before) < 1e-6:
+        raise InputError(
+            f"the load before and after the step are both {100 * load_before:g} %: give two "
+            "different loads (for one steady point use simulate_steady / `enginelab steady`)"
+        )
+    n_rated = engine.engine.rated_speed_rpm
+    n0 = (
+        operating_line_speed(load_before, engine)
+        if speed_rpm is None
+        else number("speed before the step [rpm]", speed_rpm, None, 0.3 * n_rated, 1.2 * n_rated)
+    )
+    if speed_after_rpm is None:
+        n1 = n0 if speed_rpm is not None else operating_line_speed(load_after, engine)
+    else:
+        n1 = number(
+            "set-point after the step [rpm]", speed_after_rpm, None, 0.3 * n_rated, 1.2 * n_rated
+        )
+    top = max_load_fraction(engine, n1)
+    if load_after > top:
+        raise InputError(
+            f"load after the step {100 * load_after:.0f} % is more than the {100 * top:.0f} % the "
+            f"fuel rack can carry at {n1:.0f} rpm; give a load <= {100 * top:.0f} %"
+        )
+    t_step = number("time of the step [s]", t_step_s, ref["t_step_s"], 0.0)
+    ramp_default = ref["setpoint_ramp_s"] if abs(n1 - n0) > 1e-9 else 0.0
+    ramp = number("set-point ramp [s]", setpoint_ramp_s, ramp_default, 0.0)
+    t_end = number("duration [s]", duration_s, ref["t_end_s"], t_step + ramp, closed_low=False)
+    band = number("settle band", settle_band, ref["settle_band"], 0.0, 0.5, closed_low=False)
+    margin = number("settle margin [s]", settle_margin_s, ref["settle_margin_s"], 0.0)
+    changes = {}
+    for key, v in (("governor.kp", kp), ("governor.ki", ki)):
+        if v is not None:
+            changes[key] = number(f"governor gain {key.split('.')[1]}", v, None, 0.0)
+    eng = engine.replace(changes) if changes else engine
+    start = simulate_steady(eng, load=load_before, speed_rpm=n0, progress=progress)
+    case = {
+        "t_step_s": t_step,
+        "setpoint_ramp_s": ramp,
+        "settle_band": band,
+        "settle_margin_s": margin,
+        "t_end_s": t_end,
+        "load_before": load_before,
+        "load_after": load_after,
+    }
+    scenario = Scenario.load_step(
+        eng,
+        start,
+        load_after,
+        t_step_s=t_step,
+        duration_s=t_end,
+        speed_after_rpm=n1,
+        setpoint_ramp_s=ramp,
+        name=f"{100 * load_before:.0f} -> {100 * load_after:.0f} %",
+    )
+    try:
+        tr, metrics = run_load_step(eng, start, scenario, case, progress=progress)
+    except SimulationError as err:
+        raise SimulationError(
+            f"the load change {100 * load_before:.0f} -> {100 * load_after:.0f} % did not run to "
+            f"its end: {err}; try a smaller step, a longer set-point ramp or other governor gains"
+        ) from None
+    return LoadChange(
+        transient=tr,
+        metrics=metrics,
+        start=start,
+        case=case,
+        limits=load_acceptance_limits(),
+        wall_time_s=time.perf_counter() - t_wall,
+    )
+
+
+def run_load_step(engine, start, scenario, case, *, progress=False, until_settled=True):
+    """Run a load-step :class:`Scenario` from the steady state ``start`` and take its metrics.
+
+    The one runner of the load steps: the thesis' studies (:func:`run_study`), their
+    sensitivity (:mod:`enginelab.transient_sensitivity`), :func:`load_change` and
+    :func:`load_step_response`. ``case``: ``t_step_s``, ``setpoint_ramp_s``, ``settle_band``,
+    ``settle_margin_s`` (:func:`transient_metrics`); ``until_settled`` ends the run once the speed
+    has stayed inside the band for the margin, else it runs the scenario's whole duration.
+
+    Returns
+    -------
+    (TransientResult, TransientMetrics)
+    """
+    stop = _settle_stop(case) if until_settled else None
+    tr = simulate(engine, scenario, start=start, progress=progress, stop=stop, record="none")
+    return tr, transient_metrics(tr, case)
 
 
 def p_governor_droop(response) -> dict:

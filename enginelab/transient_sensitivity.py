@@ -70,13 +70,11 @@ def transient_drops(
     ..., "limiter cycles A-B": ..., "ratio": ...}``; the ratio is the 50-100 drop over the mean
     of the 50-75 and 75-100 drops [-].
     """
-    from .engine_model import simulate
     from .studies import (
-        _settle_stop,
         _steady_points,
+        run_load_step,
         steady_cases,
         transient_case,
-        transient_metrics,
         transient_scenario,
     )
 
@@ -96,8 +94,7 @@ def transient_drops(
         case.update(case_changes or {})
         before = steady[case["from_case"]]
         sc = transient_scenario(eng, case, before, cases[case["to_case"]])
-        tr = simulate(eng, sc, start=before, progress=False, stop=_settle_stop(case), record="none")
-        m = transient_metrics(tr, case)
+        _, m = run_load_step(eng, before, sc, case)
         out[f"drop {n} [%]"] = m.dynamic_speed_drop_pct
         out[f"limiter cycles {n}"] = m.limiter_cycles
     if all(f"drop {n} [%]" in out for n in STEPS):

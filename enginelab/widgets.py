@@ -1581,6 +1581,9 @@ class LoadStepPanel(Panel):
         )
 
     def describe(self, r) -> str:
+        from .studies import load_acceptance_limits
+
+        lim = load_acceptance_limits()
         m = r["metrics"]
         rec = (
             f"{m.recovery_time_s:.1f}"
@@ -1594,8 +1597,16 @@ class LoadStepPanel(Panel):
                 f"{m.min_speed_rpm:.0f}",
                 f"rpm (set-point {m.speed_setpoint_after_rpm:.0f})",
             ),
-            ("dynamic speed drop", f"{m.dynamic_speed_drop_pct:.1f}", "%  (class rule ≤ 10 %)"),
-            ("recovery into ±1 %", rec, "s  (class rule ≤ 5 s)"),
+            (
+                "dynamic speed drop",
+                f"{m.dynamic_speed_drop_pct:.1f}",
+                f"%  (class rule ≤ {100 * lim['speed_drop_max']:g} %)",
+            ),
+            (
+                f"recovery into ±{100 * lim['recovery_band']:g} %",
+                rec,
+                f"s  (class rule ≤ {lim['recovery_time_max_s']:g} s)",
+            ),
             ("cycles on the charge-air limiter", f"{m.limiter_cycles}", ""),
         ]
         return f"<div>kp = {r['kp']:.1f}, ki = {r['ki']:.1f} 1/s</div>" + _table(rows)

@@ -1,0 +1,141 @@
+"""Load changes of the user's own: enginelab.studies.load_change and `enginelab transient`.
+
+The class rules a load step is judged against (data/studies/load_acceptance.toml): IACS UR M3.2
+and ISO 8528-5, momentary speed change within 10 % when a load is thrown on or the full load
+thrown off, back within 1 % of the final speed in 5 s.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+import enginelab as el
+from enginelab import studies
+from enginelab.cli import main
+
+ENGINE = "man-5l16-24"
+
+
+@pytest.fixture(scope="module")
+def thrown_on():
+    """A third of full load thrown on at the rated speed held (a generator set's test): 50 % ->
+    83 % at 1200 rpm, run until the speed has stayed 6 s within 1 % (the integral settles)."""
+    return studies.load_change(ENGINE, 0.5, 0.83, speed_rpm=1200.0, settle_margin_s=6.0)
+
+
+@pytest.fixture(scope="module")
+def thrown_off():
+    """The rated load thrown off at 1200 rpm (IACS UR M3.2's load rejection), as long."""
+    return studies.load_change(ENGINE, 1.0, 0.0, speed_rpm=1200.0, settle_margin_s=6.0)
+
+
+def test_a_load_thrown_on_ends_at_the_steady_state_of_the_new_load(thrown_on):
+    # Two drivers, one answer: the free crankshaft with the PI governor (integral action, no
+    # droop) against the held-speed driver that iterates the fuel to the load.
+    end = thrown_on.transient.cycle.iloc[-1]
+    steady = el.simulate_steady(ENGINE, load=0.83, speed_rpm=1200.0)
+    assert end["speed_rpm"] == pytest.approx(1200.0, abs=0.5)
+    assert end["imep_bar"] == pytest.approx(steady["imep_bar"], rel=2e-3)
+    assert end["fuel_per_cycle_mg"] == pytest.approx(steady["fuel_per_cycle_mg"], rel=5e-3)
+    assert end["brake_power_kW"] == pytest.approx(0.83 * 500.0, rel=5e-3)
+
+
+def test_a_load_thrown_on_lowers_the_speed_and_one_thrown_off_raises_it(thrown_on, thrown_off):
+    on, off = thrown_on.metrics, thrown_off.metrics
+    assert on.dynamic_speed_drop_pct > 1.0 and on.dynamic_speed_rise_pct < 0.05
+    assert off.dynamic_speed_rise_pct > 1.0 and off.dynamic_speed_drop_pct < 0.05
+    assert on.settled and off.settled
+    # the class rule is applied to the direction of the step only
+    s_on, s_off = thrown_on.summary, thrown_off.summary
+    assert s_on.loc["dynamic speed drop", "limit"] == "<= 10 %"
+    assert s_on.loc["dynamic speed rise", "within"] is None
+    assert s_off.loc["dynamic speed rise", "limit"] == "<= 10 %"
+    assert s_off.loc["dynamic speed drop", "within"] is None
+    assert bool(s_off.loc["dynamic speed rise", "within"]) == (off.dynamic_speed_rise_pct <= 10.0)
+
+
+def test_with_the_load_thrown_off_the_engine_turns_its_own_friction(thrown_off):
+    # at no load the indicated work just covers friction: brake MEP ~ 0 against 20.7 bar rated
+    end = thrown_off.transient.cycle.iloc[-1]
+    assert abs(end["bmep_bar"]) < 0.05
+    assert end["imep_bar"] == pytest.approx(end["fmep_bar"], abs=0.05)
+    assert end["fuel_per_cycle_mg"] < 0.25 * thrown_off.start["fuel_per_cycle_mg"]
+
+
+def test_the_defaults_are_the_thesis_load_step():
+    # the thesis' 50 -> 100 % step (data/studies/transient_50_100.toml) through run_study, whose
+    # 50 % start comes by continuation from 100 %, and through load_change from its own start
+    study = studies.run_study("50-100", progress=False)
+    mine = studies.load_change(ENGINE, 0.5, 1.0)
+    a, b = study.metrics["50-100"], mine.metrics
+    assert b.speed_setpoint_after_rpm == a.speed_setpoint_after_rpm == 1200.0
+    assert b.dynamic_speed_drop_pct == pytest.approx(a.dynamic_speed_drop_pct, rel=1e-4)
+    assert b.recovery_time_s == pytest.approx(a.recovery_time_s, abs=0.011)  # a cycle is 0.1 s
+    assert b.limiter_cycles == a.limiter_cycles
+
+
+@pytest.mark.parametrize(
+    "kwargs,expect",
+    [
+        (dict(load_before=0.5, load_after=0.5), "two different loads"),
+        (dict(load_before=0.5, load_after=1.5), "fuel rack can carry"),
+        (dict(load_before=0.5, load_after=0.8, speed_rpm=2000.0), "speed before the step"),
+        (dict(load_before=0.5, load_after=0.8, setpoint_ramp_s=-1.0), "set-point ramp"),
+        (dict(load_before=0.5, load_after=0.8, settle_band=0.0), "settle band"),
+        (dict(load_before=0.5, load_after=0.8, kp=-2.0), "governor gain kp"),
+        (dict(load_before=0.5, load_after=0.8, duration_s=0.2), "duration"),
+        (dict(load_before="half", load_after=0.8), "is not a number"),
+    ],
+)
+def test_bad_load_changes_are_refused_in_one_line(kwargs, expect):
+    with pytest.raises(el.InputError, match=expect) as err:
+        studies.load_change(ENGINE, **kwargs)
+    assert "\n" not in str(err.value)
+
+
+def test_transient_command_prints_the_rules_and_writes_its_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["transient", "--from", "50%", "--to", "83%", "--speed", "1200", "--no-progress"]
+    rc = main(argv + ["-o", str(out)])
+    text, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "set-point held at 1200.00 rpm" in text
+    assert "class rule <= 10 %: within" in text and "class rule <= 5 s:" in text
+    cycles = pd.read_csv(out / "transient_50_83pct_cycles.csv", index_col="cycle")
+    summary = pd.read_csv(out / "transient_50_83pct_summary.csv", index_col="quantity")
+    assert (out / "transient_50_83pct.png").stat().st_size > 10_000
+    assert cycles["time_s"].iloc[-1] < 30.0  # it stopped once settled
+    drop = summary.loc["dynamic speed drop", "value"]
+    n_min = cycles.loc[cycles["time_s"] > 0.5, "speed_rpm"].min()
+    assert drop == pytest.approx((1200.0 - n_min) / 1200.0 * 100.0, rel=1e-9)
+    assert f"{drop:.2f}" in text
+
+
+@pytest.mark.parametrize(
+    "argv,expect",
+    [
+        (["--from", "50%", "--to", "50%"], "two different loads"),
+        (["--from", "50%", "--to", "lots"], "is not a load"),
+        (["--from", "50%"], "--to"),
+        (["--from", "50%", "--to", "80%", "--band", "x"], "is not a band"),
+    ],
+)
+def test_transient_command_refuses_bad_options_in_one_line(argv, expect, tmp_path, capsys):
+    rc = main(["transient", *argv, "--no-progress", "-o", str(tmp_path / "out")])
+    _, err = capsys.readouterr()
+    assert rc == 2
+    assert expect in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_readme_states_the_rules_of_the_data_file():
+    from _scripts import ROOT  # tests/_scripts.py
+
+    lim = studies.load_acceptance_limits()
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    said = (
+        f"ISO 8528-5: {100 * lim['speed_drop_max']:g} %, back within "
+        f"{100 * lim['recovery_band']:g} % in {lim['recovery_time_max_s']:g} s;"
+    )
+    assert said in " ".join(readme.split())
