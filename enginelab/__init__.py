@@ -65,6 +65,7 @@ _LAZY = {
     "simulate": "engine_model",
     "run_study": "studies",
     "load_change": "studies",
+    "load_sequence": "studies",
     "calibrate_friction": "calibration",
     "sweep": "sweeps",
     "engine_map": "enginemap",

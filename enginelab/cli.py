@@ -20,7 +20,7 @@ tested for that without a new test. The commands::
     enginelab friction TRACE --engine NAME|PATH --speed RPM [--absolute|--gauge] [-o OUT.xlsx|OUT_DIR]
     enginelab steady [--load 1.0] [--speed RPM] [--engine NAME|PATH] [-o OUT_DIR]
     enginelab study steady|50-75|75-100|50-100|all [-o results/]
-    enginelab transient --from LOAD --to LOAD [--speed RPM] [--speed-to RPM] [-o OUT_DIR]
+    enginelab transient --from LOAD --to LOAD [LOAD ...] [--speed RPM] [--speed-to RPM] [-o OUT_DIR]
     enginelab map [--loads 0.25:1.1:0.05] [--speeds 700:1300:25] [--executor processes] [-o results/]
 
 Exit status: 0 on success; 2 with ONE line on stderr for every bad input
@@ -860,17 +860,25 @@ def _build_transient(p):
 
     ref = transient_case("50-75")  # the defaults are those of the thesis' load steps
     _engine_arg(p)
-    for flag, dest, text in (
-        (
-            "--from",
-            "load_before",
-            "load before the step: a fraction of the rated power (0.5) or a percentage (50%%)",
-        ),
-        ("--to", "load_after", "load after the step (0 = the load thrown off)"),
-    ):
-        p.add_argument(
-            flag, dest=dest, type=_load_fraction, required=True, metavar="LOAD", help=text
-        )
+    p.add_argument(
+        "--from",
+        dest="load_before",
+        type=_load_fraction,
+        required=True,
+        metavar="LOAD",
+        help="load before the step: a fraction of the rated power (0.5) or a percentage (50%%)",
+    )
+    p.add_argument(
+        "--to",
+        dest="load_after",
+        type=_load_fraction,
+        required=True,
+        nargs="+",
+        metavar="LOAD",
+        help="load after the step (0 = the load thrown off); several loads are steps one "
+        "after another, each from the steady state of the one before (stepwise load "
+        "acceptance: --from 0 --to 33%% 66%% 100%% --speed 1200)",
+    )
     p.add_argument(
         "--speed",
         "-n",
@@ -929,14 +937,14 @@ def _build_transient(p):
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
     def run(args):
-        from .studies import load_change
+        from .studies import load_change, load_sequence
 
-        r = load_change(
-            args.engine,
-            args.load_before,
-            args.load_after,
-            speed_rpm=args.speed,
-            speed_after_rpm=args.speed_to,
+        if len(args.load_after) > 1 and args.speed_to is not None:
+            raise InputError(
+                "--speed-to with several --to loads: give --speed (held throughout) or neither "
+                "(each load at the operating line's speed)"
+            )
+        options = dict(
             t_step_s=args.at,
             setpoint_ramp_s=args.ramp,
             duration_s=args.duration,
@@ -944,29 +952,76 @@ def _build_transient(p):
             settle_margin_s=args.hold,
             kp=args.kp,
             ki=args.ki,
-            progress=not args.no_progress,
         )
-        for line in _load_change_lines(r):
-            print(line)
+        if args.speed_to is not None:
+            options["speed_after_rpm"] = args.speed_to
+            steps = [
+                load_change(
+                    args.engine,
+                    args.load_before,
+                    args.load_after[0],
+                    speed_rpm=args.speed,
+                    progress=not args.no_progress,
+                    **options,
+                )
+            ]
+        else:
+            steps = load_sequence(
+                args.engine,
+                [args.load_before, *args.load_after],
+                speed_rpm=args.speed,
+                progress=not args.no_progress,
+                **options,
+            )
+        for k, r in enumerate(steps):
+            if len(steps) > 1:
+                print(f"{'' if k == 0 else chr(10)}--- step {k + 1} of {len(steps)}")
+            for line in _load_change_lines(r, engine_line=k == 0):
+                print(line)
+        if len(steps) > 1:
+            print()
+            for line in _sequence_lines(steps):
+                print(line)
         if args.output:
             from .atomic import staged_folder
 
             out = Path(args.output)
-            tag = (
-                f"transient_{round(100 * r.case['load_before'])}_"
-                f"{round(100 * r.case['load_after'])}pct"
-            )
+            written = []
             with staged_folder(out) as tmp:
-                r.transient.cycle.to_csv(tmp / f"{tag}_cycles.csv")
-                r.summary.to_csv(tmp / f"{tag}_summary.csv")
-                _save_figure(r.plot(), tmp / f"{tag}.png")
-            print(f"wrote:   {out}/{tag}_{{cycles,summary}}.csv, {tag}.png")
+                for r in steps:
+                    tag = (
+                        f"transient_{round(100 * r.case['load_before'])}_"
+                        f"{round(100 * r.case['load_after'])}pct"
+                    )
+                    r.transient.cycle.to_csv(tmp / f"{tag}_cycles.csv")
+                    r.summary.to_csv(tmp / f"{tag}_summary.csv")
+                    _save_figure(r.plot(), tmp / f"{tag}.png")
+                    written.append(f"{tag}_{{cycles,summary}}.csv, {tag}.png")
+            print(f"wrote:   {out}/: " + "; ".join(written))
         return 0
 
     return run
 
 
-def _load_change_lines(r) -> list:
+def _sequence_lines(steps) -> list:
+    """One line per step of a load sequence: drop or rise, recovery, the class rules."""
+    lines = ["sequence (each step from the steady state of the one before):"]
+    for r in steps:
+        s = r.summary
+        verdicts = s["within"].dropna()
+        rules = "within the class rules" if verdicts.all() else "OUTSIDE a class rule"
+        a, b = r.case["load_before"], r.case["load_after"]
+        change = "drop" if b > a else "rise"
+        rec = s.loc[f"recovery into +-{100 * r.case['settle_band']:g} %", "value"]
+        rec_txt = "not settled" if rec != rec else f"{rec:.2f} s"
+        lines.append(
+            f"  {a:>4.0%} -> {b:>4.0%}: speed {change} "
+            f"{s.loc[f'dynamic speed {change}', 'value']:.2f} %, recovery {rec_txt}; {rules}"
+        )
+    return lines
+
+
+def _load_change_lines(r, engine_line=True) -> list:
     """The printed account of a :class:`~enginelab.studies.LoadChange`."""
     eng, case, tr, lim = r.start.engine, r.case, r.transient, r.limits
     rated_kw = eng.engine.rated_power / 1e3
@@ -980,8 +1035,8 @@ def _load_change_lines(r) -> list:
     )
     c = tr.cycle
     ended = "settled" if r.metrics.settled else "not settled by the end"
-    lines = [
-        f"engine:  {eng.name} ({eng.source})",
+    lines = [f"engine:  {eng.name} ({eng.source})"] if engine_line else []
+    lines += [
         f"step:    {a:.0%} ({a * rated_kw:.0f} kW) -> {b:.0%} ({b * rated_kw:.0f} kW) at "
         f"t = {case['t_step_s']:g} s, from {n0:.2f} rpm; {set_point}",
         f"ran:     {len(c)} cycles to t = {c['time_s'].iloc[-1]:.2f} s ({ended}) in "
@@ -996,7 +1051,7 @@ def _load_change_lines(r) -> list:
         if v != v:
             txt = "not settled"
         elif row["unit"] == "-":
-            txt = f"{v:.0f}" if float(v).is_integer() else f"{v:.3f}"
+            txt = f"{v:.0f}" if q.startswith("cycles") else f"{v:.3f}"
         else:
             txt = f"{v:.2f}"
         verdict = "" if row["within"] is None else ("within" if row["within"] else "OUTSIDE")
@@ -1004,10 +1059,11 @@ def _load_change_lines(r) -> list:
         lines.append(f"  {q:<{w}}  {txt:>11}  {row['unit']:<4} {rule}".rstrip())
     step = abs(b - a)
     notes = []
-    if step > lim["standard_step"] + 0.005:
+    # the rules throw load on in steps, and the full load off at once
+    if b > a and step > lim["standard_step"] + 0.02:  # "about": 35 % is still a third
         notes.append(
             f"this step is {100 * step:.0f} % of full load, larger than the about "
-            f"{100 * lim['standard_step']:.0f} % steps the class rules are written for"
+            f"{100 * lim['standard_step']:.0f} % steps the class rules throw on"
         )
     if moving:
         notes.append(
@@ -1016,6 +1072,15 @@ def _load_change_lines(r) -> list:
         )
     if notes:
         lines += ["", "note:    " + "; ".join(notes) + " (IACS UR M3.2, ISO 8528-5)"]
+    left = int(summary.loc["cycles left of the surge line", "value"])
+    if left:
+        lines += [
+            "",
+            f"note:    the compressor ran left of its surge line within {left} of the "
+            f"{len(c)} cycles (lowest margin {r.metrics.min_surge_margin:.2f}; -1: its flow "
+            "stopped for a moment): the generic map is extrapolated there (enginelab.turbo), "
+            "so read those cycles as qualitative",
+        ]
     return lines
 
 

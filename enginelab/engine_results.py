@@ -748,7 +748,22 @@ class TransientResult:
         return axes[0].figure
 
 
+#: Axis labels of per-cycle columns whose name alone does not say enough (else from the unit suffix).
+_LABELS = {
+    "fuel_per_cycle_mg": "fuel [mg/cyl/cycle]",
+    "charge_air_pressure_bar": "charge air [bar abs]",
+    "exhaust_receiver_pressure_bar": "exh. receiver [bar abs]",
+    "fmep_bar": "FMEP [bar]",
+    "imep_bar": "IMEP [bar]",
+    "bmep_bar": "BMEP [bar]",
+    "speed_rpm": "engine speed [rpm]",
+    "tc_speed_rpm": "TC speed [rpm]",
+}
+
+
 def _label(col: str) -> str:
+    if col in _LABELS:
+        return _LABELS[col]
     for suf, unit in (
         ("_rpm", "rpm"),
         ("_bar", "bar"),

@@ -24,12 +24,13 @@ from .engine_model import (
     Scenario,
     SteadyResult,
     TransientResult,
+    _validate_load,
     max_load_fraction,
     operating_line_speed,
     simulate,
     simulate_steady,
 )
-from .errors import InputError
+from .errors import BeyondFuelLimitError, InputError
 from .units import BAR
 
 STUDY_NAMES = ("steady", "50-75", "75-100", "50-100", "all")
@@ -520,7 +521,10 @@ class LoadChange:
         """The load-acceptance figures beside their class-rule limits, one row per quantity.
 
         Columns ``value``, ``unit``, ``limit`` (text) and ``within`` (True/False, or None where no
-        rule applies: the drop of a load decrease, the rise of an increase).
+        rule applies: the drop of a load decrease, the rise of an increase). The surge margin is
+        the lowest within any cycle (SM = (mdot - mdot_surge) / mdot_surge, -1 where the flow
+        stops for a moment; :mod:`enginelab.turbo`); "cycles left of the surge line" counts the
+        cycles where it fell below 0.
         """
         import pandas as pd
 
@@ -569,9 +573,11 @@ class LoadChange:
                     None,
                 )
             )
+        left = int((self.transient.cycle["surge_margin_min"] < 0.0).sum())
         rows += [
             ("cycles on the charge-air limiter", m.limiter_cycles, "-", "", None),
             ("lowest compressor surge margin", m.min_surge_margin, "-", "", None),
+            ("cycles left of the surge line", left, "-", "", None),
         ]
         return pd.DataFrame(
             rows, columns=["quantity", "value", "unit", "limit", "within"]
@@ -582,8 +588,24 @@ class LoadChange:
         c = self.transient.cycle
         fig = self.transient.plot()
         ax = fig.axes[0]
-        ax.plot(c["time_s"], c["speed_setpoint_rpm"], "k--", lw=1.0, label="set-point")
-        ax.axvline(self.case["t_step_s"], color="0.6", lw=0.8)
+        t, n_set, band = c["time_s"], c["speed_setpoint_rpm"], self.case["settle_band"]
+        ax.plot(t, n_set, "k--", lw=1.0, label="set-point")
+        ax.fill_between(
+            t,
+            n_set * (1 - band),
+            n_set * (1 + band),
+            color="0.85",
+            lw=0,
+            label=f"+-{100 * band:g} %",
+        )
+        up = self.case["load_after"] > self.case["load_before"]
+        key = "speed_drop_max" if up else "speed_rise_max"
+        n_rule = self.metrics.speed_before_rpm * (
+            1 - self.limits[key] if up else 1 + self.limits[key]
+        )
+        ax.axhline(n_rule, color="C3", ls=":", lw=1.0, label="class rule")
+        for a in fig.axes:
+            a.axvline(self.case["t_step_s"], color="0.6", lw=0.8)
         ax.legend(loc="best", fontsize=8)
         fig.suptitle(f"Load change {self.transient.scenario.name}", fontsize=10)
         fig.tight_layout()
@@ -604,6 +626,7 @@ def load_change(
     settle_margin_s=None,
     kp=None,
     ki=None,
+    warm_start=None,
     progress=False,
 ) -> LoadChange:
     """Any load step, up or down, from a converged steady point: a load-acceptance run.
@@ -632,6 +655,9 @@ def load_change(
         defaults those of the thesis' load steps (``data/studies/transient_*.toml``).
     kp, ki : float, optional
         Governor gains instead of the engine file's [-], [1/s].
+    warm_start : SteadyResult, optional
+        A converged steady state near the start point to begin its iteration from (the
+        previous step's start in a sequence: :func:`load_sequence`); the start point is the same.
     progress : bool
         tqdm progress bars (steady start, then the run's cycles).
 
@@ -663,6 +689,11 @@ def load_change(
 
     load_before = number("load before the step", load_before, None, 0.0)
     load_after = number("load after the step", load_after, None, 0.0)
+    _validate_load(engine, load_before, speed_rpm)  # the steady start's rule
+    try:  # a percentage given as the fraction is named; the rack is checked at the speed below
+        _validate_load(engine, load_after, None)
+    except BeyondFuelLimitError:
+        pass
     if abs(load_after - load_before) < 1e-6:
         raise InputError(
             f"the load before and after the step are both {100 * load_before:g} %: give two "
@@ -682,9 +713,14 @@ def load_change(
         )
     top = max_load_fraction(engine, n1)
     if load_after > top:
+        where = (
+            f"at {n1:.0f} rpm"
+            if speed_after_rpm is not None or speed_rpm is not None
+            else f"at {n1:.0f} rpm, the operating line's speed at this load"
+        )
         raise InputError(
             f"load after the step {100 * load_after:.0f} % is more than the {100 * top:.0f} % the "
-            f"fuel rack can carry at {n1:.0f} rpm; give a load <= {100 * top:.0f} %"
+            f"fuel rack can carry {where}; give a load <= {100 * top:.0f} %"
         )
     t_step = number("time of the step [s]", t_step_s, ref["t_step_s"], 0.0)
     ramp_default = ref["setpoint_ramp_s"] if abs(n1 - n0) > 1e-9 else 0.0
@@ -697,7 +733,9 @@ def load_change(
         if v is not None:
             changes[key] = number(f"governor gain {key.split('.')[1]}", v, None, 0.0)
     eng = engine.replace(changes) if changes else engine
-    start = simulate_steady(eng, load=load_before, speed_rpm=n0, progress=progress)
+    start = simulate_steady(
+        eng, load=load_before, speed_rpm=n0, start=warm_start, progress=progress
+    )
     case = {
         "t_step_s": t_step,
         "setpoint_ramp_s": ramp,
@@ -732,6 +770,39 @@ def load_change(
         limits=load_acceptance_limits(),
         wall_time_s=time.perf_counter() - t_wall,
     )
+
+
+def load_sequence(engine, loads, *, speed_rpm=None, progress=False, **options) -> list:
+    """Load steps one after another, each from the steady state of the one before.
+
+    ``loads = [0.0, 0.33, 0.66, 1.0]`` is the stepwise load acceptance of a generator set (IACS
+    UR M3.2: a step "followed by the remaining load after an interval sufficient to restore the
+    speed to steady state"): step ``i`` runs :func:`load_change` from ``loads[i]`` to
+    ``loads[i + 1]``. With ``speed_rpm`` the set-point is held there throughout; without it each
+    load runs at the operating line's speed. ``options``: those of :func:`load_change` (not
+    ``speed_after_rpm``).
+
+    Returns
+    -------
+    list of LoadChange
+        One per step.
+    """
+    loads = list(loads)
+    if len(loads) < 2:
+        raise InputError(f"a load sequence needs at least two loads, got {loads!r}")
+    if "speed_after_rpm" in options:
+        raise InputError(
+            "a load sequence holds speed_rpm throughout, or runs each load at the operating "
+            "line's speed: give speed_rpm or nothing, not speed_after_rpm"
+        )
+    out, warm = [], None
+    for a, b in zip(loads, loads[1:]):
+        step = load_change(
+            engine, a, b, speed_rpm=speed_rpm, warm_start=warm, progress=progress, **options
+        )
+        out.append(step)
+        warm = step.start
+    return out
 
 
 def run_load_step(engine, start, scenario, case, *, progress=False, until_settled=True):

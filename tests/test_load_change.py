@@ -80,7 +80,10 @@ def test_the_defaults_are_the_thesis_load_step():
     [
         (dict(load_before=0.5, load_after=0.5), "two different loads"),
         (dict(load_before=0.5, load_after=1.5), "fuel rack can carry"),
-        (dict(load_before=0.5, load_after=0.8, speed_rpm=2000.0), "speed before the step"),
+        (dict(load_before=0.5, load_after=0.8, speed_rpm=2000.0), "outside 30-120 %"),
+        (dict(load_before=50.0, load_after=0.8), "for 50 % give 0.5"),
+        (dict(load_before=0.5, load_after=80.0), "for 80 % give 0.8"),
+        (dict(load_before=0.5, load_after=0.8, speed_after_rpm=100.0), "set-point after"),
         (dict(load_before=0.5, load_after=0.8, setpoint_ramp_s=-1.0), "set-point ramp"),
         (dict(load_before=0.5, load_after=0.8, settle_band=0.0), "settle band"),
         (dict(load_before=0.5, load_after=0.8, kp=-2.0), "governor gain kp"),
@@ -139,3 +142,37 @@ def test_the_readme_states_the_rules_of_the_data_file():
         f"{100 * lim['recovery_band']:g} % in {lim['recovery_time_max_s']:g} s;"
     )
     assert said in " ".join(readme.split())
+
+
+def test_a_sequence_of_steps_each_from_the_steady_state_of_the_one_before(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["transient", "--from", "50%", "--to", "83%", "100%", "--speed", "1200"]
+    rc = main(argv + ["--no-progress", "-o", str(out)])
+    text, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "--- step 1 of 2" in text and "--- step 2 of 2" in text
+    assert text.count("engine:  ") == 1
+    assert "sequence (each step from the steady state of the one before):" in text
+    second = pd.read_csv(out / "transient_83_100pct_summary.csv", index_col="quantity")
+    assert second.loc["speed before the step", "value"] == pytest.approx(1200.0)
+    for tag in ("transient_50_83pct", "transient_83_100pct"):
+        cycles = pd.read_csv(out / f"{tag}_cycles.csv", index_col="cycle")
+        assert cycles["speed_setpoint_rpm"].eq(1200.0).all()
+    # the second step starts where the first ended: the steady 83 % point at 1200 rpm
+    first = pd.read_csv(out / "transient_50_83pct_cycles.csv", index_col="cycle")
+    again = pd.read_csv(out / "transient_83_100pct_cycles.csv", index_col="cycle")
+    assert again["fuel_per_cycle_mg"].iloc[0] == pytest.approx(
+        first["fuel_per_cycle_mg"].iloc[-1], rel=5e-3
+    )
+
+
+def test_a_sequence_refuses_what_it_cannot_mean(capsys):
+    with pytest.raises(el.InputError, match="at least two loads"):
+        studies.load_sequence(ENGINE, [0.5])
+    with pytest.raises(el.InputError, match="not speed_after_rpm"):
+        studies.load_sequence(ENGINE, [0.5, 0.8], speed_after_rpm=1100.0)
+    argv = ["transient", "--from", "50%", "--to", "70%", "90%", "--speed-to", "1100"]
+    rc = main(argv + ["--no-progress"])
+    _, err = capsys.readouterr()
+    assert rc == 2 and "--speed-to with several --to loads" in err
+    assert len(err.strip().splitlines()) == 1
