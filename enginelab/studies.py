@@ -399,11 +399,11 @@ def load_step_response(
     settle_band=None,
     settle_margin_s=1.0,
 ):
-    """A sudden load increase at constant speed set-point and the governor's answer (notebook 05).
+    """A sudden load change at constant speed set-point and the governor's answer (notebook 05).
 
     From the converged steady point ``start`` the load torque jumps at ``t_step_s`` by
-    ``step`` x rated power / start speed (the ISO 8528-5 load-acceptance test: isochronous
-    governor, set-point held at the start speed); :func:`enginelab.simulate` runs the free
+    ``step`` x rated power / start speed (the ISO 8528-5 load-acceptance test, or with
+    ``step`` < 0 the load thrown off: isochronous governor, set-point held at the start speed); :func:`enginelab.simulate` runs the free
     crankshaft with the PI governor of ``engine`` (gains replaced by ``kp``/``ki`` if given,
     :meth:`Engine.replace`); :func:`transient_metrics` gives the speed drop
     and the recovery time into +-``settle_band``.
@@ -415,7 +415,8 @@ def load_step_response(
     start : SteadyResult
         The steady point before the step.
     step : float
-        Load increase as a fraction of the rated power. [-]
+        Load change as a fraction of the rated power: > 0 thrown on, < 0 thrown off (down to
+        ``-start.load``). [-]
     kp : float, optional
         Governor proportional gain (rated fuel per unit relative speed error). [-]
     ki : float, optional
@@ -441,10 +442,17 @@ def load_step_response(
     if settle_band is None:
         settle_band = load_acceptance_limits()["recovery_band"]
     step = float(step)
-    if not (math.isfinite(step) and step > 0):
+    if not (math.isfinite(step) and step != 0):
         raise InputError(
-            f"load step = {step!r}: give a load increase > 0 (a fraction of the rated power)"
+            f"load step = {step!r}: give a load change other than 0 (a fraction of the rated "
+            "power: > 0 thrown on, < 0 thrown off)"
         )
+    if start.load + step < -1e-9:
+        raise InputError(
+            f"a load step of {100 * step:.0f} % from {100 * start.load:.0f} % load would leave "
+            f"a load below 0; choose a step >= {-100 * start.load:.0f} % (all the load thrown off)"
+        )
+    step = max(step, -start.load)
     top = max_load_fraction(engine, start.speed_rpm)  # the rack rule, at the start speed
     if start.load + step > top:
         raise InputError(
@@ -462,7 +470,7 @@ def load_step_response(
         start.load + step,
         t_step_s=t_step_s,
         duration_s=duration_s,
-        name=f"+{100 * step:.0f} % from {100 * start.load:.0f} %",
+        name=f"{100 * step:+.0f} % from {100 * start.load:.0f} %",
     )
     case = {
         "t_step_s": t_step_s,

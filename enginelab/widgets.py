@@ -1564,8 +1564,14 @@ class LoadStepPanel(Panel):
         top = 5.0 * math.floor(20 * (max_load_fraction(self.engine, start.speed_rpm) - start.load))
         super().__init__(
             {
+                # down to the whole start load thrown off (< 0), up to what the rack carries
                 "step_pct": slider(
-                    "load step [% of rated power]", min(25.0, top), 5, top, 5, fmt=".0f"
+                    "load step [% of rated power] (< 0: thrown off)",
+                    min(25.0, top),
+                    -5.0 * math.floor(20 * start.load + 1e-9),
+                    top,
+                    5,
+                    fmt=".0f",
                 ),
                 "kp": slider("governor gain kp [-]", float(g.kp), 2, 24, 0.5, fmt=".1f"),
                 "ki": slider("governor gain ki [1/s]", float(g.ki), 0, 16, 0.5, fmt=".1f"),
@@ -1590,17 +1596,18 @@ class LoadStepPanel(Panel):
             if m.settled
             else f"> {self.duration_s - 0.5:.1f} (not settled)"
         )
+        up = r["step"] > 0
         rows = [
             ("step", f"{100 * r['load_before']:.0f} → {100 * r['load_after']:.0f}", "% load"),
             (
-                "lowest speed",
-                f"{m.min_speed_rpm:.0f}",
+                "lowest speed" if up else "highest speed",
+                f"{m.min_speed_rpm if up else m.max_speed_rpm:.0f}",
                 f"rpm (set-point {m.speed_setpoint_after_rpm:.0f})",
             ),
             (
-                "dynamic speed drop",
-                f"{m.dynamic_speed_drop_pct:.1f}",
-                f"%  (class rule ≤ {100 * lim['speed_drop_max']:g} %)",
+                "dynamic speed drop" if up else "dynamic speed rise",
+                f"{m.dynamic_speed_drop_pct if up else m.dynamic_speed_rise_pct:.1f}",
+                f"%  (class rule ≤ {100 * lim['speed_drop_max' if up else 'speed_rise_max']:g} %)",
             ),
             (
                 f"recovery into ±{100 * lim['recovery_band']:g} %",
@@ -1619,7 +1626,7 @@ class LoadStepPanel(Panel):
         ax.axhspan(0.99 * n_set, 1.01 * n_set, color="0.88", label="±1 % band")
         (self._n,) = ax.plot(t, c["speed_rpm"], "C0", lw=1.3, label="speed")
         ax.axhline(n_set, color="k", lw=0.8, ls="--", label="set-point")
-        ax.set_ylim(0.8 * n_set, 1.06 * n_set)
+        ax.set_ylim(0.8 * n_set, 1.2 * n_set)  # a drop or a rise (load thrown off) of 20 %
         ax.set_ylabel("engine speed (cycle mean) [rpm]")
         ax.legend(fontsize=7, loc="lower right")
         (self._f,) = bx.plot(t, c["fuel_per_cycle_mg"], "C1", lw=1.3, label="fuel")
@@ -1641,7 +1648,8 @@ class LoadStepPanel(Panel):
 
     def redraw(self, fig, r):
         c = r["transient"].cycle
-        if float(c["speed_rpm"].min()) < fig.axes[0].get_ylim()[0]:
+        lo, hi = fig.axes[0].get_ylim()
+        if float(c["speed_rpm"].min()) < lo or float(c["speed_rpm"].max()) > hi:
             return False
         t = c["time_s"]
         lim = c["limiter_active"].astype(bool)

@@ -513,6 +513,25 @@ def test_load_step_panel_step_and_gain_move_the_drop(step_panel):
     p.controls["ki"].value = float(p.engine.governor.ki)
 
 
+def test_load_step_panel_throws_the_load_off(step_panel):
+    p = step_panel
+    assert p.controls["step_pct"].min == pytest.approx(-100 * p.start.load)
+    p.controls["step_pct"].value = p.controls["step_pct"].min  # the whole 50 % thrown off
+    m, c = p.result["metrics"], p.result["transient"].cycle
+    assert p.error is None and p.result["load_after"] == pytest.approx(0.0)
+    # less load torque than the engine gives: the shaft speeds up, the governor cuts the fuel
+    assert m.max_speed_rpm > 1.02 * p.start.speed_rpm and m.dynamic_speed_drop_pct < 0.05
+    assert c["fuel_per_cycle_mg"].iloc[-1] < 0.5 * c["fuel_per_cycle_mg"].iloc[0]
+    assert "dynamic speed rise" in p.readout.value
+    assert f"{m.dynamic_speed_rise_pct:.1f}" in p.readout.value
+    lo, hi = p.figure.axes[0].get_ylim()
+    assert lo <= c["speed_rpm"].min() and c["speed_rpm"].max() <= hi  # on the plot
+    p.controls["step_pct"].value = 0.0  # no change: a one-line message, not a traceback
+    assert p.error is not None and "other than 0" in p.error
+    p.controls["step_pct"].value = 25.0
+    assert p.error is None
+
+
 # ------------------------------------------------------------------------------ engine map (04)
 @pytest.fixture(scope="module")
 def small_map(engine):
