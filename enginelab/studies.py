@@ -537,8 +537,18 @@ class LoadChange:
         import pandas as pd
 
         m, lim, case = self.metrics, self.limits, self.case
-        up = case["load_after"] > case["load_before"]
+        a, b = case["load_before"], case["load_after"]
+        # the rules judge a load thrown on by its drop, one thrown off by its rise, and both by
+        # the recovery into their band; a change of the set-point alone is not their test
+        judged = {"drop": b > a, "rise": b < a, "recovery": b != a}
+        judged["recovery"] &= case["settle_band"] == lim["recovery_band"]
         drop_lim, rise_lim = 100 * lim["speed_drop_max"], 100 * lim["speed_rise_max"]
+        t_max = lim["recovery_time_max_s"]
+        recovery = m.recovery_time_s if m.settled else float("nan")
+
+        def rule(kind, text, ok):
+            return (text, ok) if judged[kind] else ("", None)
+
         rows = [
             ("speed before the step", m.speed_before_rpm, "rpm", "", None),
             ("set-point after the step", m.speed_setpoint_after_rpm, "rpm", "", None),
@@ -547,40 +557,22 @@ class LoadChange:
                 "dynamic speed drop",
                 m.dynamic_speed_drop_pct,
                 "%",
-                f"<= {drop_lim:g} %" if up else "",
-                (m.dynamic_speed_drop_pct <= drop_lim) if up else None,
+                *rule("drop", f"<= {drop_lim:g} %", m.dynamic_speed_drop_pct <= drop_lim),
             ),
             ("highest speed after the step", m.max_speed_rpm, "rpm", "", None),
             (
                 "dynamic speed rise",
                 m.dynamic_speed_rise_pct,
                 "%",
-                "" if up else f"<= {rise_lim:g} %",
-                None if up else (m.dynamic_speed_rise_pct <= rise_lim),
+                *rule("rise", f"<= {rise_lim:g} %", m.dynamic_speed_rise_pct <= rise_lim),
+            ),
+            (
+                f"recovery into +-{100 * case['settle_band']:g} %",
+                recovery,
+                "s",
+                *rule("recovery", f"<= {t_max:g} s", m.settled and m.recovery_time_s <= t_max),
             ),
         ]
-        if case["settle_band"] == lim["recovery_band"]:
-            t_max = lim["recovery_time_max_s"]
-            within = m.settled and m.recovery_time_s <= t_max
-            rows.append(
-                (
-                    f"recovery into +-{100 * case['settle_band']:g} %",
-                    m.recovery_time_s if m.settled else float("nan"),
-                    "s",
-                    f"<= {t_max:g} s",
-                    within,
-                )
-            )
-        else:
-            rows.append(
-                (
-                    f"recovery into +-{100 * case['settle_band']:g} %",
-                    m.recovery_time_s if m.settled else float("nan"),
-                    "s",
-                    "",
-                    None,
-                )
-            )
         left = int((self.transient.cycle["surge_margin_min"] < 0.0).sum())
         rows += [
             ("cycles on the charge-air limiter", m.limiter_cycles, "-", "", None),
@@ -702,11 +694,6 @@ def load_change(
         _validate_load(engine, load_after, None)
     except BeyondFuelLimitError:
         pass
-    if abs(load_after - load_before) < 1e-6:
-        raise InputError(
-            f"the load before and after the step are both {100 * load_before:g} %: give two "
-            "different loads (for one steady point use simulate_steady / `enginelab steady`)"
-        )
     n_rated = engine.engine.rated_speed_rpm
     n0 = (
         operating_line_speed(load_before, engine)
@@ -718,6 +705,12 @@ def load_change(
     else:
         n1 = number(
             "set-point after the step [rpm]", speed_after_rpm, None, 0.3 * n_rated, 1.2 * n_rated
+        )
+    if abs(load_after - load_before) < 1e-6 and abs(n1 - n0) < 1e-6:
+        raise InputError(
+            f"the load before and after the step are both {100 * load_before:g} % at "
+            f"{n0:.0f} rpm: give two different loads, or another set-point after the step (for "
+            "one steady point use simulate_steady / `enginelab steady`)"
         )
     top = max_load_fraction(engine, n1)
     if load_after > top:

@@ -176,3 +176,11 @@ def test_a_sequence_refuses_what_it_cannot_mean(capsys):
     _, err = capsys.readouterr()
     assert rc == 2 and "--speed-to with several --to loads" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_set_point_change_at_constant_load_is_not_judged_by_the_rules():
+    r = studies.load_change(ENGINE, 0.5, 0.5, speed_rpm=952.46, speed_after_rpm=1100.0)
+    end = r.transient.cycle.iloc[-1]
+    assert r.metrics.settled and end["speed_rpm"] == pytest.approx(1100.0, rel=0.01)
+    assert end["brake_power_kW"] == pytest.approx(250.0, rel=0.01)  # the load is a power
+    assert r.summary["within"].isna().all() and (r.summary["limit"] == "").all()
