@@ -403,10 +403,11 @@ def load_step_response(
 
     From the converged steady point ``start`` the load torque jumps at ``t_step_s`` by
     ``step`` x rated power / start speed (the ISO 8528-5 load-acceptance test, or with
-    ``step`` < 0 the load thrown off: isochronous governor, set-point held at the start speed); :func:`enginelab.simulate` runs the free
-    crankshaft with the PI governor of ``engine`` (gains replaced by ``kp``/``ki`` if given,
-    :meth:`Engine.replace`); :func:`transient_metrics` gives the speed drop
-    and the recovery time into +-``settle_band``.
+    ``step`` < 0 the load thrown off: isochronous governor, set-point held at the start
+    speed); :func:`enginelab.simulate` runs the free crankshaft with the PI governor of
+    ``engine`` (gains replaced by ``kp``/``ki`` if given, :meth:`Engine.replace`);
+    :func:`transient_metrics` gives the speed drop or rise and the recovery time into
+    +-``settle_band``.
 
     Parameters
     ----------
@@ -529,7 +530,8 @@ class LoadChange:
         """The load-acceptance figures beside their class-rule limits, one row per quantity.
 
         Columns ``value``, ``unit``, ``limit`` (text) and ``within`` (True/False, or None where no
-        rule applies: the drop of a load decrease, the rise of an increase). The surge margin is
+        rule applies: the drop of a load decrease, the rise of an increase, all of a set-point
+        change at one load, the recovery into another band than the rule's). The surge margin is
         the lowest within any cycle (SM = (mdot - mdot_surge) / mdot_surge, -1 where the flow
         stops for a moment; :mod:`enginelab.turbo`); "cycles left of the surge line" counts the
         cycles where it fell below 0.
@@ -598,12 +600,11 @@ class LoadChange:
             lw=0,
             label=f"+-{100 * band:g} %",
         )
-        up = self.case["load_after"] > self.case["load_before"]
-        key = "speed_drop_max" if up else "speed_rise_max"
-        n_rule = self.metrics.speed_before_rpm * (
-            1 - self.limits[key] if up else 1 + self.limits[key]
-        )
-        ax.axhline(n_rule, color="C3", ls=":", lw=1.0, label="class rule")
+        a, b = self.case["load_before"], self.case["load_after"]
+        if a != b:  # a set-point change at one load is not the rules' test
+            n0, lim = self.metrics.speed_before_rpm, self.limits
+            n_rule = n0 * (1 - lim["speed_drop_max"]) if b > a else n0 * (1 + lim["speed_rise_max"])
+            ax.axhline(n_rule, color="C3", ls=":", lw=1.0, label="class rule")
         for a in fig.axes:
             a.axvline(self.case["t_step_s"], color="0.6", lw=0.8)
         ax.legend(loc="best", fontsize=8)
@@ -689,17 +690,17 @@ def load_change(
 
     load_before = number("load before the step", load_before, None, 0.0)
     load_after = number("load after the step", load_after, None, 0.0)
+    n_rated = engine.engine.rated_speed_rpm
+    if speed_rpm is not None:
+        speed_rpm = number(
+            "speed before the step [rpm]", speed_rpm, None, 0.3 * n_rated, 1.2 * n_rated
+        )
     _validate_load(engine, load_before, speed_rpm)  # the steady start's rule
     try:  # a percentage given as the fraction is named; the rack is checked at the speed below
         _validate_load(engine, load_after, None)
     except BeyondFuelLimitError:
         pass
-    n_rated = engine.engine.rated_speed_rpm
-    n0 = (
-        operating_line_speed(load_before, engine)
-        if speed_rpm is None
-        else number("speed before the step [rpm]", speed_rpm, None, 0.3 * n_rated, 1.2 * n_rated)
-    )
+    n0 = operating_line_speed(load_before, engine) if speed_rpm is None else speed_rpm
     if speed_after_rpm is None:
         n1 = n0 if speed_rpm is not None else operating_line_speed(load_after, engine)
     else:

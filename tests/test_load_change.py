@@ -80,7 +80,7 @@ def test_the_defaults_are_the_thesis_load_step():
     [
         (dict(load_before=0.5, load_after=0.5), "two different loads"),
         (dict(load_before=0.5, load_after=1.5), "fuel rack can carry"),
-        (dict(load_before=0.5, load_after=0.8, speed_rpm=2000.0), "outside 30-120 %"),
+        (dict(load_before=0.5, load_after=0.8, speed_rpm=2000.0), "speed before the step"),
         (dict(load_before=50.0, load_after=0.8), "for 50 % give 0.5"),
         (dict(load_before=0.5, load_after=80.0), "for 80 % give 0.8"),
         (dict(load_before=0.5, load_after=0.8, speed_after_rpm=100.0), "set-point after"),
