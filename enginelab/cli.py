@@ -988,10 +988,11 @@ def _build_transient(p):
             out = Path(args.output)
             written = []
             with staged_folder(out) as tmp:
-                for r in steps:
+                for k, r in enumerate(steps):
+                    # a sequence numbers its steps: it may pass the same pair of loads twice
                     tag = (
-                        f"transient_{round(100 * r.case['load_before'])}_"
-                        f"{round(100 * r.case['load_after'])}pct"
+                        f"transient{'' if len(steps) == 1 else f'_step{k + 1}'}_"
+                        f"{round(100 * r.case['load_before'])}_{round(100 * r.case['load_after'])}pct"
                     )
                     r.transient.cycle.to_csv(tmp / f"{tag}_cycles.csv")
                     r.summary.to_csv(tmp / f"{tag}_summary.csv")

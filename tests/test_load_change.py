@@ -153,14 +153,14 @@ def test_a_sequence_of_steps_each_from_the_steady_state_of_the_one_before(tmp_pa
     assert "--- step 1 of 2" in text and "--- step 2 of 2" in text
     assert text.count("engine:  ") == 1
     assert "sequence (each step from the steady state of the one before):" in text
-    second = pd.read_csv(out / "transient_83_100pct_summary.csv", index_col="quantity")
+    second = pd.read_csv(out / "transient_step2_83_100pct_summary.csv", index_col="quantity")
     assert second.loc["speed before the step", "value"] == pytest.approx(1200.0)
-    for tag in ("transient_50_83pct", "transient_83_100pct"):
+    for tag in ("transient_step1_50_83pct", "transient_step2_83_100pct"):
         cycles = pd.read_csv(out / f"{tag}_cycles.csv", index_col="cycle")
         assert cycles["speed_setpoint_rpm"].eq(1200.0).all()
     # the second step starts where the first ended: the steady 83 % point at 1200 rpm
-    first = pd.read_csv(out / "transient_50_83pct_cycles.csv", index_col="cycle")
-    again = pd.read_csv(out / "transient_83_100pct_cycles.csv", index_col="cycle")
+    first = pd.read_csv(out / "transient_step1_50_83pct_cycles.csv", index_col="cycle")
+    again = pd.read_csv(out / "transient_step2_83_100pct_cycles.csv", index_col="cycle")
     assert again["fuel_per_cycle_mg"].iloc[0] == pytest.approx(
         first["fuel_per_cycle_mg"].iloc[-1], rel=5e-3
     )
