@@ -97,7 +97,7 @@ from .heat_transfer import (
     woschni_coefficient_bore_kernel,
     woschni_velocity_kernel,
 )
-from .kinematics import piston_position_kernel, position_velocity_kernel
+from .kinematics import piston_position_kernel, position_velocity_sc_kernel
 from .rk import SCHEME_RK4, SCHEMES, stepper
 from .units import BAR, G_PER_KG, KW, KWH, L_PER_M3, MM2_PER_M2, MS_PER_S
 from .valves import effective_area_kernel, signed_orifice_flow_kernel
@@ -310,12 +310,22 @@ def plenum_state_kernel(p, T, phi, gas, out):
 @kernel
 def cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, dy, aux):
     """Time derivatives dy/dt of the cylinder state (layouts in the module docstring)."""
+    s, c = math.sin(theta), math.cos(theta)
+    cylinder_rhs_sc_kernel(theta, s, c, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, dy, aux)
+
+
+@kernel
+def cylinder_rhs_sc_kernel(
+    theta, sin_theta, cos_theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, dy, aux
+):
+    """:func:`cylinder_rhs_kernel` with sin and cos of ``theta`` given (the engine loop rotates
+    them from cylinder 1's, :func:`enginelab.engine_kernels.system_rhs_kernel`)."""
     m = y[STATE.m]
     T = y[STATE.T]
     phi = y[STATE.phi]
     f_s = gas[_gas.I_FS]
     # geometry
-    x_p, r1 = position_velocity_kernel(theta, cyl[CYL.crank], cyl[CYL.conrod])
+    x_p, r1 = position_velocity_sc_kernel(sin_theta, cos_theta, cyl[CYL.crank], cyl[CYL.conrod])
     V = cyl[CYL.vc] + cyl[CYL.ap] * x_p
     dVdt = cyl[CYL.ap] * cyl[CYL.crank] * r1 * omega
     # gas properties

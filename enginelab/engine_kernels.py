@@ -212,6 +212,8 @@ EngineSystem = namedtuple(
     "EngineSystem",
     [
         "offsets",  # firing offsets of the cylinders [rad]
+        "offsets_cos",  # their cosines [-]
+        "offsets_sin",  # their sines [-]
         "cyls",  # (n_cyl, cylinder.N_CY) packed cylinder parameters (fuel per cycle varies)
         "cdt",  # valve C_d tables
         "comb",  # combustion parameters
@@ -290,14 +292,22 @@ def system_rhs_kernel(theta1, Y, S, dY):
     sum_fb_er = 0.0
     tq_gas = 0.0
     tq_fr = 0.0
+    # sin and cos of each cylinder's angle theta1 - phi_k, rotated from cylinder 1's (one sin and
+    # one cos per right-hand side instead of several in every cylinder and friction term)
+    s1 = math.sin(theta1)
+    c1 = math.cos(theta1)
     for k in range(nc):
         b = N_HEAD + k * NB
         th = theta1 - S.offsets[k]
+        co = S.offsets_cos[k]
+        so = S.offsets_sin[k]
+        s_k = s1 * co - c1 * so
+        c_k = c1 * co + s1 * so
         yk = Y[b : b + _cyl.N_Y]
         dyk = dY[b : b + _cyl.N_Y]
         ax = aux[k]
-        _cyl.cylinder_rhs_kernel(
-            th, yk, omega, cyls[k], S.cdt, S.comb, S.evs[k], inlet, exhaust, gas, dyk, ax
+        _cyl.cylinder_rhs_sc_kernel(
+            th, s_k, c_k, yk, omega, cyls[k], S.cdt, S.comb, S.evs[k], inlet, exhaust, gas, dyk, ax
         )
         sum_m_ir -= ax[_cyl.AUX.mdot_in]
         sum_h_ir -= ax[_cyl.AUX.h_in]
@@ -307,7 +317,7 @@ def system_rhs_kernel(theta1, Y, S, dY):
         sum_fb_er -= ax[_cyl.AUX.fb_ex]
         pg = ax[_cyl.AUX.p] - p_cc
         tg = gas_torque_kernel(ax[_cyl.AUX.p], p_cc, ax[_cyl.AUX.dvdt], omega)
-        tf = _fr.components_kernel(th, pg, omega, S.fparams, fco, fout)
+        tf = _fr.components_sc_kernel(s_k, c_k, pg, omega, S.fparams, fco, fout)
         tq_gas += tg
         tq_fr += tf
         crec[k, CREC.tq_gas] = tg

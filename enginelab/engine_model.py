@@ -174,6 +174,8 @@ class _Model:
         self.cyls = np.ascontiguousarray(np.tile(cyl, (nc, 1)))
         self.cdt, self.comb, self.gas = cdt, comb, gas
         self.offsets = np.radians(np.asarray(engine.firing_offsets_deg(), dtype=float))
+        self.offsets_cos = np.cos(self.offsets)
+        self.offsets_sin = np.sin(self.offsets)
         rated_speed = engine.engine.rated_speed_rpm
         fp = _fr.engine_parameters(engine, rated_speed)
         self.fparams, self.ftable = fp.params, fp.table
@@ -348,6 +350,8 @@ class EngineRun:
         m = self.m
         return EngineSystem(
             offsets=m.offsets,
+            offsets_cos=m.offsets_cos,
+            offsets_sin=m.offsets_sin,
             cyls=self.cyls,
             cdt=m.cdt,
             comb=m.comb,

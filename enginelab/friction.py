@@ -56,7 +56,7 @@ from .correlations import (  # noqa: F401  (the public API: el.friction.chen_fly
     winterbone_tennant_1981,
 )
 from .errors import EngineDataError, InputError
-from .kinematics import velocity_factor_kernel
+from .kinematics import velocity_factor_sc_kernel
 
 #: Component names in kernel output order.
 COMPONENTS = (
@@ -151,11 +151,17 @@ def bearing_force_kernel(theta, p, omega, bore, r, conrod, m_rec, m_rot):
     in the sum). Source: Taylor, The Internal-Combustion Engine in Theory and Practice vol. 2,
     ch. 8 (bearing-load diagrams); Heywood (1988) section 2.2 for the slider-crank kinematics.
     """
+    return bearing_force_sc_kernel(
+        math.sin(theta), math.cos(theta), p, omega, bore, r, conrod, m_rec, m_rot
+    )
+
+
+@kernel
+def bearing_force_sc_kernel(st, ct, p, omega, bore, r, conrod, m_rec, m_rot):
+    """:func:`bearing_force_kernel` from st = sin theta, ct = cos theta. [N]"""
     area = 0.25 * math.pi * bore * bore
     if m_rec == 0.0 and m_rot == 0.0:
         return area * abs(p)
-    st = math.sin(theta)
-    ct = math.cos(theta)
     q = math.sqrt(conrod * conrod - r * r * st * st)
     d2s = -r * ct - r * r * (ct * ct - st * st) / q - r**4 * st * st * ct * ct / q**3
     f_x = area * p + m_rec * omega * omega * d2s
@@ -189,9 +195,18 @@ def components_kernel(theta, p_gauge, omega, params, coeffs, out):
     total : float
         Sum of the six. [N m]
     """
+    return components_sc_kernel(
+        math.sin(theta), math.cos(theta), p_gauge, omega, params, coeffs, out
+    )
+
+
+@kernel
+def components_sc_kernel(st, ct, p_gauge, omega, params, coeffs, out):
+    """:func:`components_kernel` from st = sin theta, ct = cos theta (the engine loop's form:
+    it rotates the cylinders' sines and cosines from cylinder 1's). [N m]"""
     bore = params[P_BORE]
     r = params[P_CRANK]
-    ar1 = abs(velocity_factor_kernel(theta, r, params[P_CONROD]))
+    ar1 = abs(velocity_factor_sc_kernel(st, ct, r, params[P_CONROD]))
     vp = r * omega * ar1  # |v_p|
     p_cyl = p_gauge + params[P_P_ADD]  # gauge (thesis) or absolute reading
     p_ring = p_cyl + params[P_PE]
@@ -213,7 +228,7 @@ def components_kernel(theta, p_gauge, omega, params, coeffs, out):
         * params[P_N_COMP]
         * params[P_W_COMP]
         * p_ring
-        * (1.0 - abs(math.sin(theta)))
+        * (1.0 - abs(st))
         * r
         * ar1
     )
@@ -228,10 +243,10 @@ def components_kernel(theta, p_gauge, omega, params, coeffs, out):
     )
     t4 = coeffs[3] * params[P_N_VALVES] * params[P_SPRING] * r * ar1 * inv_sqrt_omega
     t5 = coeffs[4] * params[P_MU_AUX] * omega
-    f_pin = bearing_force_kernel(
-        theta, p_cyl, omega, bore, r, params[P_CONROD], params[P_M_REC], params[P_M_ROT]
+    f_pin = bearing_force_sc_kernel(
+        st, ct, p_cyl, omega, bore, r, params[P_CONROD], params[P_M_REC], params[P_M_ROT]
     )
-    t6 = coeffs[5] * params[P_R_JB] * f_pin * abs(math.cos(theta)) * inv_sqrt_omega
+    t6 = coeffs[5] * params[P_R_JB] * f_pin * abs(ct) * inv_sqrt_omega
     out[0] = t1
     out[1] = t2
     out[2] = t3

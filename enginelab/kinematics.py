@@ -33,22 +33,35 @@ def piston_position_kernel(theta, crank_radius, conrod):
 
 
 @kernel
+def velocity_factor_sc_kernel(s, c, crank_radius, conrod):
+    """R1 from s = sin theta, c = cos theta: s [1 + lambda c / sqrt(1 - lambda^2 s^2)] [-]."""
+    lam = crank_radius / conrod
+    return s * (1.0 + lam * c / math.sqrt(1.0 - lam * lam * s * s))
+
+
+@kernel
 def velocity_factor_kernel(theta, crank_radius, conrod):
     """R1(theta) = sin theta [1 + lambda cos theta / sqrt(1 - lambda^2 sin^2 theta)] [-]."""
+    return velocity_factor_sc_kernel(math.sin(theta), math.cos(theta), crank_radius, conrod)
+
+
+@kernel
+def position_velocity_sc_kernel(s, c, crank_radius, conrod):
+    """(x [m], R1 [-]) together from s = sin theta, c = cos theta: one sqrt for both.
+
+    The engine loop passes the sines and cosines of all cylinders, rotated from cylinder 1's
+    (:func:`enginelab.engine_kernels.system_rhs_kernel`), so the trigonometry is evaluated once
+    per right-hand side instead of in every cylinder and friction term.
+    """
     lam = crank_radius / conrod
-    s = math.sin(theta)
-    c = math.cos(theta)
-    return s * (1.0 + lam * c / math.sqrt(1.0 - lam * lam * s * s))
+    root = math.sqrt(1.0 - lam * lam * s * s)
+    return crank_radius * (1.0 - c) + conrod * (1.0 - root), s * (1.0 + lam * c / root)
 
 
 @kernel
 def position_velocity_kernel(theta, crank_radius, conrod):
     """(x(theta) [m], R1(theta) [-]) together: one sin, cos and sqrt for both (the time loop needs both)."""
-    lam = crank_radius / conrod
-    s = math.sin(theta)
-    c = math.cos(theta)
-    root = math.sqrt(1.0 - lam * lam * s * s)
-    return crank_radius * (1.0 - c) + conrod * (1.0 - root), s * (1.0 + lam * c / root)
+    return position_velocity_sc_kernel(math.sin(theta), math.cos(theta), crank_radius, conrod)
 
 
 # compiled on the first call (float64), not at import: an eager signature cost ~0.35 s of every

@@ -58,3 +58,42 @@ def test_speed_is_held_and_time_advances_by_a_cycle(two_cycles):
         assert y1[HEAD.t] - y0[HEAD.t] == pytest.approx(4 * math.pi / y0[HEAD.w], rel=1e-12)
     table = run.crank_table()
     assert len(table) == m.n_steps + 1 and np.all(np.isfinite(table["cyl1_p_bar"]))
+
+
+def test_each_cylinder_of_the_engine_loop_is_the_cylinder_kernel_at_its_own_angle(two_cycles):
+    # The engine loop rotates sin and cos of cylinder 1's angle to every cylinder's theta_1 - phi_k
+    # (engine_kernels.system_rhs_kernel); the cylinder and friction kernels take them. Each
+    # cylinder's derivatives and friction torques must equal the theta forms evaluated with
+    # math.sin/cos at that cylinder's own angle, over the whole cycle (a wrong sign or offset
+    # in the rotation puts a cylinder at another angle).
+    from enginelab import cylinder as cy
+    from enginelab import friction as fr
+    from enginelab.engine_kernels import CREC, system_rhs_kernel
+
+    m, run, _ = two_cycles
+    S = run.system()
+    Y = run.Y.copy()
+    dY = np.zeros_like(Y)
+    dy, aux, out = np.zeros(cy.N_Y), np.zeros(cy.N_AUX), np.zeros(len(fr.COMPONENTS))
+    loop_y, own_y, loop_f, own_f = [], [], [], []
+    for theta1 in run.theta + np.radians(np.arange(0.5, 720.0, 7.0)):
+        omega = system_rhs_kernel(theta1, Y, S, dY)
+        for k in range(len(S.offsets)):
+            b = N_HEAD + k * NB
+            th = theta1 - S.offsets[k]
+            cy.cylinder_rhs_kernel(
+                th, Y[b : b + cy.N_Y], omega, S.cyls[k], S.cdt, S.comb, S.evs[k], S.inlet,
+                S.exhaust, S.gas, dy, aux,
+            )  # fmt: skip
+            loop_y.append(dY[b : b + cy.N_Y].copy())
+            own_y.append(dy.copy())
+            p_gauge = aux[cy.AUX.p] - S.sp[em.SYS.p_cc]
+            fr.components_kernel(th, p_gauge, omega, S.fparams, S.fco, out)
+            loop_f.append(S.crec[k, CREC.fr0 : CREC.fr0 + len(out)].copy())
+            own_f.append(out.copy())
+    # each derivative and torque against its own largest magnitude over the cycle and cylinders
+    for loop, own in ((loop_y, own_y), (loop_f, own_f)):
+        loop, own = np.array(loop), np.array(own)
+        scale = np.maximum(np.abs(own).max(axis=0), 1e-300)
+        assert np.max(np.abs(loop - own) / scale) < 1e-9
+        assert np.abs(own).max(axis=0).min() >= 0.0 and np.count_nonzero(own) > own.size // 2
