@@ -307,7 +307,7 @@ def plenum_state_kernel(p, T, phi, gas, out):
     plenum_from_props_kernel(p, T, phi, R, cp, cv, h, gas[_gas.I_FS], out)
 
 
-@kernel
+@inline_kernel  # a theta form calling the sin/cos form: no extra call
 def cylinder_rhs_kernel(theta, y, omega, cyl, cdt, comb, ev, inlet, exhaust, gas, dy, aux):
     """Time derivatives dy/dt of the cylinder state (layouts in the module docstring)."""
     s, c = math.sin(theta), math.cos(theta)

@@ -45,7 +45,7 @@ import pandas as pd
 
 from . import units
 from ._arrays import as_float_array
-from ._jit import kernel, njit
+from ._jit import inline_kernel, kernel, njit
 from ._validate import numbers, whole_numbers
 from .correlations import (  # noqa: F401  (the public API: el.friction.chen_flynn_1965 ...)
     chen_flynn,
@@ -139,7 +139,7 @@ def speed_coefficients_kernel(omega, params, table, out):
         out[i] = table[i, 0] * ratio ** table[i, 1]
 
 
-@kernel
+@inline_kernel  # a theta form calling the sin/cos form: no extra call
 def bearing_force_kernel(theta, p, omega, bore, r, conrod, m_rec, m_rot):
     """Magnitude of the crank-pin load of one cylinder: gas force with optional inertia. [N]
 
@@ -171,7 +171,7 @@ def bearing_force_sc_kernel(st, ct, p, omega, bore, r, conrod, m_rec, m_rot):
     return math.sqrt(a * a + b * b)
 
 
-@kernel
+@inline_kernel  # a theta form calling the sin/cos form: no extra call
 def components_kernel(theta, p_gauge, omega, params, coeffs, out):
     """Six Rezeka–Henein torques of one cylinder at one crank angle.
 

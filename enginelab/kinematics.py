@@ -17,7 +17,7 @@ import numpy as np
 from numba import vectorize
 
 from ._arrays import wrap_like
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 from ._validate import array
 from .errors import InputError
 
@@ -39,7 +39,7 @@ def velocity_factor_sc_kernel(s, c, crank_radius, conrod):
     return s * (1.0 + lam * c / math.sqrt(1.0 - lam * lam * s * s))
 
 
-@kernel
+@inline_kernel  # a theta form calling the sin/cos form: no extra call
 def velocity_factor_kernel(theta, crank_radius, conrod):
     """R1(theta) = sin theta [1 + lambda cos theta / sqrt(1 - lambda^2 sin^2 theta)] [-]."""
     return velocity_factor_sc_kernel(math.sin(theta), math.cos(theta), crank_radius, conrod)
@@ -58,7 +58,7 @@ def position_velocity_sc_kernel(s, c, crank_radius, conrod):
     return crank_radius * (1.0 - c) + conrod * (1.0 - root), s * (1.0 + lam * c / root)
 
 
-@kernel
+@inline_kernel  # a theta form calling the sin/cos form: no extra call
 def position_velocity_kernel(theta, crank_radius, conrod):
     """(x(theta) [m], R1(theta) [-]) together: one sin, cos and sqrt for both (the time loop needs both)."""
     return position_velocity_sc_kernel(math.sin(theta), math.cos(theta), crank_radius, conrod)
