@@ -1572,6 +1572,7 @@ class LoadStepPanel(Panel):
                     top,
                     5,
                     fmt=".0f",
+                    layout=widgets.Layout(width="600px"),  # a track as long as the others'
                 ),
                 "kp": slider("governor gain kp [-]", float(g.kp), 2, 24, 0.5, fmt=".1f"),
                 "ki": slider("governor gain ki [1/s]", float(g.ki), 0, 16, 0.5, fmt=".1f"),
@@ -1626,9 +1627,12 @@ class LoadStepPanel(Panel):
         ax.axhspan(0.99 * n_set, 1.01 * n_set, color="0.88", label="±1 % band")
         (self._n,) = ax.plot(t, c["speed_rpm"], "C0", lw=1.3, label="speed")
         ax.axhline(n_set, color="k", lw=0.8, ls="--", label="set-point")
-        ax.set_ylim(0.8 * n_set, 1.2 * n_set)  # a drop or a rise (load thrown off) of 20 %
+        # a drop of up to 20 % below the set-point, or (load thrown off) a rise of up to 20 %
+        self._up = r["step"] > 0
+        lo, hi = (0.8, 1.06) if self._up else (0.94, 1.2)
+        ax.set_ylim(lo * n_set, hi * n_set)
         ax.set_ylabel("engine speed (cycle mean) [rpm]")
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, loc="lower right" if self._up else "upper right")
         (self._f,) = bx.plot(t, c["fuel_per_cycle_mg"], "C1", lw=1.3, label="fuel")
         lim = c["limiter_active"].astype(bool)
         (self._lim,) = bx.plot(
@@ -1636,7 +1640,7 @@ class LoadStepPanel(Panel):
         )
         bx.set_ylim(0, 700)
         bx.set_ylabel("fuel per cylinder per cycle [mg]")
-        bx.legend(fontsize=7, loc="lower right")
+        bx.legend(fontsize=7, loc="lower right" if self._up else "upper right")
         (self._b,) = cx.plot(t, c["charge_air_pressure_bar"], "C2", lw=1.3)
         cx.set_ylim(1.0, 4.0)
         cx.set_ylabel("charge-air pressure [bar abs]")
@@ -1649,6 +1653,8 @@ class LoadStepPanel(Panel):
     def redraw(self, fig, r):
         c = r["transient"].cycle
         lo, hi = fig.axes[0].get_ylim()
+        if (r["step"] > 0) != self._up:  # thrown on <-> thrown off: the other speed range
+            return False
         if float(c["speed_rpm"].min()) < lo or float(c["speed_rpm"].max()) > hi:
             return False
         t = c["time_s"]
