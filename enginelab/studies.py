@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 from ._paths import STUDIES_DIR
 from ._toml import check_keys, read_toml, value
+from ._validate import array
 from .engine import Engine
 from .engine_model import (
     Scenario,
@@ -227,6 +228,7 @@ def transient_metrics(tr: TransientResult, case: dict) -> TransientMetrics:
     n_before = float(tr.start.speed_rpm)
     after = c[c["time_s"] > t0]
     n_set_end = float(tr.scenario.setpoint[-1][1])
+    n_min, n_max = float(after["speed_rpm"].min()), float(after["speed_rpm"].max())
     err = (after["speed_rpm"] - after["speed_setpoint_rpm"]).abs() / n_set_end
     outside = err > band
     if outside.any():
@@ -241,14 +243,14 @@ def transient_metrics(tr: TransientResult, case: dict) -> TransientMetrics:
     return TransientMetrics(
         speed_before_rpm=n_before,
         speed_setpoint_after_rpm=n_set_end,
-        min_speed_rpm=float(after["speed_rpm"].min()),
-        dynamic_speed_drop_pct=float((n_before - after["speed_rpm"].min()) / n_before * 100.0),
+        min_speed_rpm=n_min,
+        dynamic_speed_drop_pct=(n_before - n_min) / n_before * 100.0,
         recovery_time_s=recovery,
         settled=bool(settled),
         limiter_cycles=int(c["limiter_active"].sum()),
         min_surge_margin=float(c["surge_margin_min"].min()),
-        max_speed_rpm=float(after["speed_rpm"].max()),
-        dynamic_speed_rise_pct=float((after["speed_rpm"].max() - n_before) / n_before * 100.0),
+        max_speed_rpm=n_max,
+        dynamic_speed_rise_pct=(n_max - n_before) / n_before * 100.0,
     )
 
 
@@ -613,6 +615,11 @@ class LoadChange:
         return fig
 
 
+def _or(value, default):
+    """``value``, or ``default`` where it is None (an option left to its default)."""
+    return default if value is None else value
+
+
 def load_change(
     engine,
     load_before,
@@ -673,28 +680,13 @@ def load_change(
     engine.require_model()
     ref = transient_case("50-75")
 
-    def number(name, v, default, low, high=math.inf, closed_low=True):
-        v = default if v is None else v
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"{name} = {v!r} is not a number") from None
-        ok = math.isfinite(v) and (v >= low if closed_low else v > low) and v <= high
-        if not ok:
-            bound = ">=" if closed_low else ">"
-            raise InputError(
-                f"{name} = {v:g} is out of range; give {bound} {low:g}"
-                + ("" if high == math.inf else f" and <= {high:g}")
-            )
-        return v
-
-    load_before = number("load before the step", load_before, None, 0.0)
-    load_after = number("load after the step", load_after, None, 0.0)
+    # the package's one scalar/array check (_validate.array): a one-line message naming the input
+    load_before = float(array("load before the step", load_before, nonneg=True))
+    load_after = float(array("load after the step", load_after, nonneg=True))
     n_rated = engine.engine.rated_speed_rpm
+    speeds = dict(lo=0.3 * n_rated, hi=1.2 * n_rated, unit="rpm")
     if speed_rpm is not None:
-        speed_rpm = number(
-            "speed before the step [rpm]", speed_rpm, None, 0.3 * n_rated, 1.2 * n_rated
-        )
+        speed_rpm = float(array("speed before the step", speed_rpm, **speeds))
     _validate_load(engine, load_before, speed_rpm)  # the steady start's rule
     try:  # a percentage given as the fraction is named; the rack is checked at the speed below
         _validate_load(engine, load_after, None)
@@ -704,9 +696,7 @@ def load_change(
     if speed_after_rpm is None:
         n1 = n0 if speed_rpm is not None else operating_line_speed(load_after, engine)
     else:
-        n1 = number(
-            "set-point after the step [rpm]", speed_after_rpm, None, 0.3 * n_rated, 1.2 * n_rated
-        )
+        n1 = float(array("set-point after the step", speed_after_rpm, **speeds))
     if abs(load_after - load_before) < 1e-6 and abs(n1 - n0) < 1e-6:
         raise InputError(
             f"the load before and after the step are both {100 * load_before:g} % at "
@@ -724,16 +714,25 @@ def load_change(
             f"load after the step {100 * load_after:.0f} % is more than the {100 * top:.0f} % the "
             f"fuel rack can carry {where}; give a load <= {100 * top:.0f} %"
         )
-    t_step = number("time of the step [s]", t_step_s, ref["t_step_s"], 0.0)
+    t_step = float(array("time of the step", _or(t_step_s, ref["t_step_s"]), nonneg=True, unit="s"))
     ramp_default = ref["setpoint_ramp_s"] if abs(n1 - n0) > 1e-9 else 0.0
-    ramp = number("set-point ramp [s]", setpoint_ramp_s, ramp_default, 0.0)
-    t_end = number("duration [s]", duration_s, ref["t_end_s"], t_step + ramp, closed_low=False)
-    band = number("settle band", settle_band, ref["settle_band"], 0.0, 0.5, closed_low=False)
-    margin = number("settle margin [s]", settle_margin_s, ref["settle_margin_s"], 0.0)
+    ramp = float(array("set-point ramp", _or(setpoint_ramp_s, ramp_default), nonneg=True, unit="s"))
+    t_end = float(array("duration", _or(duration_s, ref["t_end_s"]), positive=True, unit="s"))
+    if t_end <= t_step + ramp:
+        raise InputError(
+            f"duration = {t_end:g} s ends before the step and its set-point ramp are over; give "
+            f"> {t_step + ramp:g} s"
+        )
+    band = float(
+        array("settle band", _or(settle_band, ref["settle_band"]), positive=True, lo=0.0, hi=0.5)
+    )
+    margin = float(
+        array("settle margin", _or(settle_margin_s, ref["settle_margin_s"]), nonneg=True, unit="s")
+    )
     changes = {}
     for key, v in (("governor.kp", kp), ("governor.ki", ki)):
         if v is not None:
-            changes[key] = number(f"governor gain {key.split('.')[1]}", v, None, 0.0)
+            changes[key] = float(array(f"governor gain {key.split('.')[1]}", v, nonneg=True))
     eng = engine.replace(changes) if changes else engine
     start = simulate_steady(
         eng, load=load_before, speed_rpm=n0, start=warm_start, progress=progress

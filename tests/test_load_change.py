@@ -88,7 +88,7 @@ def test_the_defaults_are_the_thesis_load_step():
         (dict(load_before=0.5, load_after=0.8, settle_band=0.0), "settle band"),
         (dict(load_before=0.5, load_after=0.8, kp=-2.0), "governor gain kp"),
         (dict(load_before=0.5, load_after=0.8, duration_s=0.2), "duration"),
-        (dict(load_before="half", load_after=0.8), "is not a number"),
+        (dict(load_before="half", load_after=0.8), "load before the step must be numbers"),
     ],
 )
 def test_bad_load_changes_are_refused_in_one_line(kwargs, expect):
