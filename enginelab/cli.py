@@ -1008,16 +1008,19 @@ def _sequence_lines(steps) -> list:
     """One line per step of a load sequence: drop or rise, recovery, the class rules."""
     lines = ["sequence (each step from the steady state of the one before):"]
     for r in steps:
-        s = r.summary
-        verdicts = s["within"].dropna()
-        rules = "within the class rules" if verdicts.all() else "OUTSIDE a class rule"
+        m = r.metrics
+        rules = (
+            "within the class rules"
+            if r.summary["within"].dropna().all()
+            else "OUTSIDE a class rule"
+        )
         a, b = r.case["load_before"], r.case["load_after"]
-        change = "drop" if b > a else "rise"
-        rec = s.loc[f"recovery into +-{100 * r.case['settle_band']:g} %", "value"]
-        rec_txt = "not settled" if rec != rec else f"{rec:.2f} s"
+        change, pct = (
+            ("drop", m.dynamic_speed_drop_pct) if b > a else ("rise", m.dynamic_speed_rise_pct)
+        )
+        rec = f"{m.recovery_time_s:.2f} s" if m.settled else "not settled"
         lines.append(
-            f"  {a:>4.0%} -> {b:>4.0%}: speed {change} "
-            f"{s.loc[f'dynamic speed {change}', 'value']:.2f} %, recovery {rec_txt}; {rules}"
+            f"  {a:>4.0%} -> {b:>4.0%}: speed {change} {pct:.2f} %, recovery {rec}; {rules}"
         )
     return lines
 
