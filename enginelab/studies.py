@@ -438,7 +438,7 @@ def load_step_response(
     -------
     dict
         ``transient`` (TransientResult), ``metrics`` (TransientMetrics), ``step``, ``kp``, ``ki``,
-        ``load_before``, ``load_after`` [-].
+        ``load_before``, ``load_after``, ``settle_band`` [-].
     """
     from .errors import SimulationError
 
@@ -496,6 +496,7 @@ def load_step_response(
         "ki": eng.governor.ki,
         "load_before": start.load,
         "load_after": start.load + step,
+        "settle_band": settle_band,
     }
 
 

@@ -1611,7 +1611,7 @@ class LoadStepPanel(Panel):
                 f"%  (class rule ≤ {100 * lim['speed_drop_max' if up else 'speed_rise_max']:g} %)",
             ),
             (
-                f"recovery into ±{100 * lim['recovery_band']:g} %",
+                f"recovery into ±{100 * r['settle_band']:g} %",
                 rec,
                 f"s  (class rule ≤ {lim['recovery_time_max_s']:g} s)",
             ),
@@ -1624,7 +1624,10 @@ class LoadStepPanel(Panel):
         c = r["transient"].cycle
         t = c["time_s"]
         n_set = r["metrics"].speed_setpoint_after_rpm
-        ax.axhspan(0.99 * n_set, 1.01 * n_set, color="0.88", label="±1 % band")
+        band = r["settle_band"]
+        ax.axhspan(
+            (1 - band) * n_set, (1 + band) * n_set, color="0.88", label=f"±{100 * band:g} % band"
+        )
         (self._n,) = ax.plot(t, c["speed_rpm"], "C0", lw=1.3, label="speed")
         ax.axhline(n_set, color="k", lw=0.8, ls="--", label="set-point")
         # a drop of up to 20 % below the set-point, or (load thrown off) a rise of up to 20 %
